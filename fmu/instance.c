@@ -1,7 +1,9 @@
 /*
  * FMI-version-independent instance handling (see instance.h), shared by every model.
  *
- * Time is start + n_steps * ts from an integer counter, never accumulated.
+ * The model is a sampled-data system: its sample instants are start + n ts with n from
+ * an integer counter, never accumulated. A communication step of any size runs the
+ * model once for each instant it reaches and holds the outputs in between.
  * Every entry point checks the instance state and its arguments first; error
  * messages give the expected and the actual value.
  */
@@ -12,13 +14,6 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
-
-/* A communication step may differ from ts by this fraction (rounding of the
- * master's time grid, e.g. t_(n+1) - t_n computed from start + (n + 1) h). */
-#define PAMFMU_STEP_REL_TOL 1e-6
-/* A communication point farther than this fraction of ts from start + n ts means
- * a skipped or repeated step. */
-#define PAMFMU_TIME_REL_TOL 0.5
 
 static const char *const STATE_NAMES[] = {"instantiated", "initialization mode", "step mode",
                                           "terminated"};
@@ -151,10 +146,19 @@ void pamfmu_delete(pamfmu *inst)
     release(inst);
 }
 
+static double sample_time(const pamfmu *inst, unsigned long long n)
+{
+    return inst->start_time + (double)n * inst->step_size;
+}
+
 double pamfmu_time(const pamfmu *inst)
 {
-    double h = inst->model != NULL ? inst->step_size : pamfmu_model_step_size(inst);
-    return inst->start_time + (double)inst->n_steps * h;
+    double ts = inst->model != NULL ? inst->step_size : pamfmu_model_step_size(inst);
+    double n, grid;
+    if (!(ts > 0.0) || !isfinite(ts)) return inst->end_time;
+    n = floor((inst->end_time - inst->start_time) / ts + 0.5);
+    grid = inst->start_time + n * ts;
+    return fabs(grid - inst->end_time) <= PAMFMU_GRID_REL_TOL * ts ? grid : inst->end_time;
 }
 
 pamfmu_status pamfmu_enter_init(pamfmu *inst, double start_time)
@@ -167,7 +171,8 @@ pamfmu_status pamfmu_enter_init(pamfmu *inst, double start_time)
         return PAMFMU_ERROR;
     }
     inst->start_time = start_time;
-    inst->n_steps = 0;
+    inst->end_time = start_time;
+    inst->n_steps = inst->n_latched = 0;
     inst->state = PAMFMU_INIT;
     return PAMFMU_OK;
 }
@@ -205,38 +210,74 @@ pamfmu_status pamfmu_reset(pamfmu *inst)
     }
     pamfmu_model_stop(inst);  /* the parameters may change before the next init */
     load_start_values(inst);
-    inst->n_steps = 0;
-    inst->start_time = 0.0;
+    inst->n_steps = inst->n_latched = 0;
+    inst->start_time = inst->end_time = 0.0;
     inst->step_size = pamfmu_model_step_size(inst);
     pamfmu_model_idle_outputs(inst);
     inst->state = PAMFMU_INSTANTIATED;
     return PAMFMU_OK;
 }
 
+static void latch_inputs(pamfmu *inst)
+{
+    unsigned vr;
+    for (vr = 0; vr < PAMFMU_N_VR; vr++) {
+        if (PAMFMU_VARS[vr].causality == PAMFMU_C_INPUT) inst->held[vr] = inst->real[vr];
+    }
+    inst->n_latched = inst->n_steps + 1;
+}
+
+/* Run every sample the step [.., t_end] reaches: an instant is latched (its inputs
+ * taken) when it lies before t_end, and computed when its result is due by t_end. */
+static pamfmu_status run_samples(pamfmu *inst, double t_end, int *progressed)
+{
+    double tol = PAMFMU_GRID_REL_TOL * inst->step_size;
+    unsigned delay = pamfmu_model_output_delay();
+    pamfmu_status status, worst = PAMFMU_OK;
+    for (;;) {
+        if (inst->n_latched == inst->n_steps && sample_time(inst, inst->n_steps) < t_end - tol) {
+            latch_inputs(inst);
+        }
+        if (inst->n_latched == inst->n_steps
+            || (delay > 0 && !(sample_time(inst, inst->n_steps + delay) <= t_end + tol))) {
+            return worst;
+        }
+        status = pamfmu_model_step(inst, sample_time(inst, inst->n_steps));
+        if (status > PAMFMU_WARNING) {
+            inst->n_latched = inst->n_steps;  /* a retry latches the inputs again */
+            return status;
+        }
+        if (status > worst) worst = status;
+        inst->n_steps++;
+        *progressed = 1;
+    }
+}
+
 pamfmu_status pamfmu_do_step(pamfmu *inst, double t, double h)
 {
-    double ts, expected;
+    double tol;
+    int progressed = 0;
     pamfmu_status status;
     if (!pamfmu_allowed(inst, "DoStep", PAMFMU_MASK(PAMFMU_STEP))) {
         return PAMFMU_ERROR;
     }
-    ts = inst->step_size;
-    if (!(fabs(h - ts) <= PAMFMU_STEP_REL_TOL * ts)) {
-        LOG_ERROR(inst, "communicationStepSize must be the sample time ts = %.17g s, got %.17g s "
-                  "(the model steps only at its fixed sample time)", ts, h);
+    tol = PAMFMU_GRID_REL_TOL * inst->step_size;
+    if (!(h >= 0.0) || !isfinite(h)) {
+        LOG_ERROR(inst, "communicationStepSize must be >= 0 s and finite, got %.17g s", h);
         return PAMFMU_ERROR;
     }
-    expected = inst->start_time + (double)inst->n_steps * ts;
-    if (!(fabs(t - expected) <= PAMFMU_TIME_REL_TOL * ts)) {
-        LOG_ERROR(inst, "currentCommunicationPoint must be start + n ts = %.17g s (n = %.0f), "
-                  "got %.17g s", expected, (double)inst->n_steps, t);
+    if (!(fabs(t - inst->end_time) <= tol)) {
+        LOG_ERROR(inst, "currentCommunicationPoint must be where the previous step ended, "
+                  "%.17g s (within %.3g s), got %.17g s", pamfmu_time(inst), tol, t);
         return PAMFMU_ERROR;
     }
-    status = pamfmu_model_step(inst, t);
+    status = run_samples(inst, t + h, &progressed);
     if (status > PAMFMU_WARNING) {
+        /* the samples before the failing one stand: the FMU is at its instant */
+        if (progressed) inst->end_time = sample_time(inst, inst->n_steps);
         return status;
     }
-    inst->n_steps++;
+    inst->end_time = t + h;
     return status;
 }
 

@@ -50,9 +50,12 @@ typedef struct pamfmu {
     double real[PAMFMU_N_VR];   /* Real / Float64 variables by value reference */
     long long ints[PAMFMU_N_VR];  /* Integer / Int32 / enumeration / Boolean variables */
     void *model;                /* the model's run, from ExitInitializationMode to Reset */
-    double step_size;           /* the run's communication step [s] */
+    double step_size;           /* the run's sample time ts [s] */
     double start_time;
-    unsigned long long n_steps;
+    double end_time;            /* where the last communication step ended (the master's) */
+    unsigned long long n_steps;   /* samples computed: start + n ts is the next instant */
+    unsigned long long n_latched; /* samples whose inputs are latched (n_steps or + 1) */
+    double held[PAMFMU_N_VR];   /* the inputs as latched at the last sample instant */
 } pamfmu;
 
 /* resources: the resources/ folder as a native path or a file: URI (FMI 2), or NULL. */
@@ -78,9 +81,17 @@ pamfmu_status pamfmu_enter_init(pamfmu *inst, double start_time);
 pamfmu_status pamfmu_exit_init(pamfmu *inst);
 pamfmu_status pamfmu_terminate(pamfmu *inst);
 pamfmu_status pamfmu_reset(pamfmu *inst);
+/* A communication step [t, t + h] of any size h >= 0: the model is a sampled-data
+ * system and runs once for each sample instant start + n ts the step reaches (within
+ * PAMFMU_GRID_REL_TOL ts), on the inputs as they are at the step's start, held; its
+ * outputs hold between the instants. */
 pamfmu_status pamfmu_do_step(pamfmu *inst, double t, double h);
-/* start + n_steps * step size, from the step counter */
+/* The FMU's time: the end of the last communication step, or start + n ts (n from the
+ * sample counter) when it ends within PAMFMU_GRID_REL_TOL ts of that instant. */
 double pamfmu_time(const pamfmu *inst);
+/* A communication point or step end this close to a sample instant (a fraction of ts)
+ * is that instant: the rounding of a master's summed time grid. */
+#define PAMFMU_GRID_REL_TOL 1e-6
 
 /* Kinds of integer-valued variables, for the type checks of the getters. */
 #define PAMFMU_INT_PLAIN 1u  /* FMI 2 Integer, FMI 3 Int32 */
@@ -98,15 +109,20 @@ pamfmu_status pamfmu_set_int(pamfmu *inst, unsigned vr, unsigned kinds, long lon
  * PAMFMU_LOG_ERROR, giving the expected and the actual value.
  */
 
-/* The communication step size the model takes [s], from the current parameters. */
+/* The model's sample time ts [s], from the current parameters. */
 double pamfmu_model_step_size(const pamfmu *inst);
+/* When a sample's result shows in the outputs, in samples after its instant: 0 (a
+ * controller: computed at the instant from the inputs there, seen right after it) or 1
+ * (the rig: the state one period later, seen from the next instant on). */
+unsigned pamfmu_model_output_delay(void);
 /* Set the outputs while there is no run (before ExitInitializationMode, after Reset). */
 void pamfmu_model_idle_outputs(pamfmu *inst);
 /* ExitInitializationMode: check the parameters, create the run in inst->model and set
  * the outputs at the start time. On an error nothing stays allocated. */
 pamfmu_status pamfmu_model_start(pamfmu *inst);
-/* One communication step from t (time and step size are checked by the caller). On an
- * error the outputs keep their values. */
+/* One sample period from its instant t, on the latched inputs inst->held (the caller
+ * decides which instants a communication step reaches). On an error the outputs keep
+ * their values. */
 pamfmu_status pamfmu_model_step(pamfmu *inst, double t);
 /* Free the run (nothing happens without one). */
 void pamfmu_model_stop(pamfmu *inst);

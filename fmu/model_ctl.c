@@ -13,6 +13,9 @@
 
 double pamfmu_model_step_size(const pamfmu *inst) { return inst->real[VR_ts]; }
 
+/* u_k is computed at t_k from y_k and r_ahead there, and shows right after t_k. */
+unsigned pamfmu_model_output_delay(void) { return 0; }
+
 void pamfmu_model_idle_outputs(pamfmu *inst)
 {
     pamctl_params p;
@@ -56,16 +59,16 @@ pamfmu_status pamfmu_model_start(pamfmu *inst)
 pamfmu_status pamfmu_model_step(pamfmu *inst, double t)
 {
     pamctl_out out;
-    int rc = pamctl_step(CTL(inst), inst->real[VR_y], inst->real[VR_r_ahead], &out);
+    int rc = pamctl_step(CTL(inst), inst->held[VR_y], inst->held[VR_r_ahead], &out);
     if (rc == PAMCTL_EINPUT) {
         PAMFMU_LOG_ERROR(inst, "inputs must be finite, got y = %g deg, r_ahead = %g deg",
-                         inst->real[VR_y], inst->real[VR_r_ahead]);
+                         inst->held[VR_y], inst->held[VR_r_ahead]);
         return PAMFMU_ERROR;
     }
     if (rc != PAMCTL_OK) {
         PAMFMU_LOG_ERROR(inst, "the control law gave a non-finite value at t = %.17g s (y = %g "
                          "deg, r_ahead = %g deg); outputs and state unchanged", t,
-                         inst->real[VR_y], inst->real[VR_r_ahead]);
+                         inst->held[VR_y], inst->held[VR_r_ahead]);
         return PAMFMU_ERROR;
     }
     pamfmu_store_outputs(&out, inst->real);

@@ -28,6 +28,10 @@ typedef struct {
 
 double pamfmu_model_step_size(const pamfmu *inst) { return inst->real[VR_ts]; }
 
+/* The period from t_k on dP_k and tau_ext_k ends in the state at t_(k+1), which shows
+ * from t_(k+1) on: between two instants the outputs are those of the last one. */
+unsigned pamfmu_model_output_delay(void) { return 1; }
+
 void pamfmu_model_idle_outputs(pamfmu *inst)
 {
     pamrig_config cfg;
@@ -159,7 +163,7 @@ pamfmu_status pamfmu_model_step(pamfmu *inst, double t)
     rig_run *run = RUN(inst);
     double y, state[PAMRIG_N_STATE];
     char msg[400];
-    int rc = pamrig_step_dp(&run->rig, inst->real[VR_dP], inst->real[VR_tau_ext], &y, msg,
+    int rc = pamrig_step_dp(&run->rig, inst->held[VR_dP], inst->held[VR_tau_ext], &y, msg,
                             sizeof(msg));
     if (rc != PAMRIG_OK) {
         PAMFMU_LOG_ERROR(inst, "doStep at t = %.17g s: %s%s", t, msg,

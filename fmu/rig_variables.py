@@ -77,10 +77,12 @@ def _v(name, vr, type_, causality, variability, start, unit, field, description,
 #: is its pamrig state index (fmu/pamrig.h), of a run parameter its pamrig_config member.
 RUN_VARIABLES = [
     _v("time", 0, "real", "independent", "continuous", None, "s", None,
-       "Simulation time: start time + n * ts, from the step counter"),
+       "Simulation time: the end of the last communication step (start + n * ts, from "
+       "the sample counter, at a sample instant)"),
     _v("ts", 1, "real", "parameter", "fixed", PAPER_TS, "s", "ts",
-       "Control period: the only accepted communication step size (the model's physics "
-       "step is ts / 5, compiled into resources/)", compiled=True),
+       "Control period: the rig takes dP and tau_ext at every instant start + n * ts "
+       "and holds them for one period (any communication step size; the physics step is "
+       "ts / 5, compiled into resources/)", compiled=True),
     _v("load_kg", 2, "real", "parameter", "fixed", 0.0, "kg", "load_kg",
        "Mass at the load site on the link (Section 4.1: 0 or 2.5 kg), >= 0"),
     _v("P0", 3, "real", "parameter", "fixed", P0_MPA, "MPa", "p0_mpa",

@@ -33,7 +33,8 @@ from controllers.periodic import CELL_SAMPLES, DEFAULT_BETA_PERIODIC, DEFAULT_LE
 from controllers.smc import DEFAULT_MEMORY_S, DEFAULT_REACH, DFISMC, REACH_REPETITIVE
 from pamsim.pressure import P0_MPA, P_MAX_MPA
 
-__all__ = ["VARIABLES", "ENUMERATIONS", "UNITS", "CONSTANTS", "LAWS", "MODEL_NAMES"]
+__all__ = ["VARIABLES", "ENUMERATIONS", "UNITS", "CONSTANTS", "LAWS", "MODEL_NAMES",
+           "INITIAL_DEPENDENCIES"]
 
 #: Controllers with an FMU, and the ``PAMCTL_LAW_*`` constant of fmu/pamctl.h.
 LAWS = {"dfismc": "PAMCTL_LAW_DFISMC", "dsmc": "PAMCTL_LAW_DSMC"}
@@ -92,7 +93,8 @@ def _v(name, vr, type_, causality, variability, start, unit, field, laws, descri
 
 VARIABLES = [
     _v("time", 0, "real", "independent", "continuous", None, "s", None, _BOTH,
-       "Simulation time: start time + n * ts, from the step counter"),
+       "Simulation time: the end of the last communication step (start + n * ts, from "
+       "the sample counter, at a sample instant)"),
     # SOPDT design model, eq. 4 (PAPER_MODEL: Table 2 means, Ts of Section 4.1)
     _v("a1", 1, "real", "parameter", "fixed", PAPER_MODEL.a1, None, "a1", _BOTH,
        "SOPDT model denominator coefficient a1 (eq. 4)"),
@@ -105,7 +107,8 @@ VARIABLES = [
     _v("d", 5, "int", "parameter", "fixed", PAPER_MODEL.d, None, "d", _BOTH,
        "Dead time of the model [samples], >= 0"),
     _v("ts", 6, "real", "parameter", "fixed", PAPER_MODEL.ts, "s", "ts", _BOTH,
-       "Sample time; every doStep must have exactly this communication step size"),
+       "Sample time: the law runs at every instant start + n * ts a communication step "
+       "reaches (any step size; ts itself is the natural one)"),
     # DFISMC surface (Table 3)
     _v("alpha", 10, "real", "parameter", "fixed", TABLE3["alpha"], None, "alpha", ("dfismc",),
        "Fractional order of the integral in the sliding surface, in (0, 1]"),
@@ -170,3 +173,9 @@ VARIABLES = [
     _v("u_raw", 57, "real", "output", "discrete", None, "MPa", "u_raw", _BOTH,
        "Differential pressure before the limits"),
 ]
+
+#: The parameters each initial unknown depends on (ModelStructure/InitialUnknowns): before
+#: the first step the outputs are u = 0 split by eq. 3 around P0 (pamctl_initial_out),
+#: and preview is d + 1 or 1 by the variant. An output not named here starts at 0 whatever
+#: the parameters. No initial unknown depends on an input.
+INITIAL_DEPENDENCIES = {"P_A": ("P0",), "P_P": ("P0",), "preview": ("d", "variant")}

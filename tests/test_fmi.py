@@ -251,7 +251,7 @@ def test_model_description_follows_the_table(built, version):
             if v["start"] is not None:
                 assert float(got[v["name"]].start) == pytest.approx(v["start"], abs=0)
         assert float(md.defaultExperiment.stepSize) == PAPER_MODEL.ts
-        assert md.coSimulation.canHandleVariableCommunicationStepSize is False
+        assert md.coSimulation.canHandleVariableCommunicationStepSize is True
     md = fmpy.read_model_description(str(_path(built, "dfismc", version)))
     starts = {v.name: v.start for v in md.modelVariables}
     assert float(starts["alpha"]) == TABLE3["alpha"] and float(starts["K_I"]) == TABLE3["k_i"]
@@ -531,12 +531,14 @@ def test_wrong_step_size_or_time_is_an_error(built, version):
     try:
         raw.enter()
         raw.fmu.exitInitializationMode()
-        assert _fails(raw.step, 0.0, 2 * TS) == 3
-        assert any("communicationStepSize must be the sample time ts = 0.005" in m
+        assert _fails(raw.step, 0.0, -TS) == 3
+        assert any("communicationStepSize must be >= 0 s and finite, got -0.005" in m
                    for m in raw.messages), raw.messages
+        assert _fails(raw.step, 0.0, math.nan) == 3
         raw.step(0.0)
         assert _fails(raw.step, 2 * TS) == 3  # a skipped step
-        assert any("currentCommunicationPoint" in m for m in raw.messages)
+        assert any("currentCommunicationPoint must be where the previous step ended, 0.005"
+                   in m for m in raw.messages), raw.messages
         raw.step(TS * (1 + 1e-12), TS * (1 - 1e-12))  # rounding of the master's grid is fine
         assert raw.get("time") == [2 * TS]  # start + n ts from the counter
     finally:

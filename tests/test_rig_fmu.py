@@ -290,8 +290,8 @@ def test_nan_input_wrong_step_and_blown_physics_are_errors(rig_built, version, t
         assert _fails(setter, [vr["dP"]], [math.nan]) == 3
         assert any("dP must be finite" in m for m in slave.messages)
         assert _fails(setter, [vr["tau_ext"]], [math.inf]) == 3
-        assert _fails(slave.fmu.doStep, 0.0, 2 * TS) == 3
-        assert any("communicationStepSize must be the sample time ts = 0.005" in m
+        assert _fails(slave.fmu.doStep, 0.0, -2 * TS) == 3
+        assert any("communicationStepSize must be >= 0 s and finite" in m
                    for m in slave.messages)
         setter([vr["dP"]], [5.0])  # beyond the valves: clipped by eq. 3
         slave.fmu.doStep(0.0, TS)

@@ -136,7 +136,7 @@ def _header(version: int, md_name: str, token: str, description: str) -> list[st
 
 def _cosim_xml(version: int, ident: str, sources) -> list[str]:
     common = (_attr("modelIdentifier", ident)
-              + _attr("canHandleVariableCommunicationStepSize", "false"))
+              + _attr("canHandleVariableCommunicationStepSize", "true"))
     if version == 2:
         head = ("  <CoSimulation" + common + _attr("canGetAndSetFMUstate", "false")
                 + _attr("canSerializeFMUstate", "false")
@@ -197,32 +197,56 @@ def _variable_xml(version: int, enumerations, v: dict) -> list[str]:
     return [f"    <{elem}{common}{text}{type_attrs}/>"]
 
 
-def _structure_xml(version: int, variables: list[dict]) -> list[str]:
+def _deps(refs: list[str]) -> str:
+    return _attr("dependencies", " ".join(refs)) + _attr(
+        "dependenciesKind", " ".join("dependent" for _ in refs))
+
+
+def _structure_xml(version: int, variables: list[dict],
+                   initial_dependencies: dict | None = None) -> list[str]:
+    """ModelStructure: the outputs depend on no input at a communication point (a
+    sampled-data model: what a step computes from its inputs shows after the step);
+    each initial unknown depends on the parameters ``initial_dependencies`` names for
+    it (none if absent), or on every parameter when that is None."""
     index = {v["name"]: i for i, v in enumerate(variables, start=1)}
+    ref = ({v["name"]: str(index[v["name"]]) for v in variables} if version == 2
+           else {v["name"]: str(v["vr"]) for v in variables})
     outputs = [v for v in variables if v["causality"] == "output"]
-    initial = [v for v in variables if v["causality"] in ("output", "calculatedParameter")]
+    initial = sorted((v for v in variables if v["causality"] in ("output", "calculatedParameter")),
+                     key=lambda v: index[v["name"]])
+    params = [v["name"] for v in variables if v["causality"] == "parameter"]
+
+    def initial_deps(name: str) -> list[str]:
+        names = params if initial_dependencies is None else initial_dependencies.get(name, ())
+        unknown = sorted(set(names) - set(params))
+        if unknown:
+            raise ConfigError(f"initial unknown {name} depends on {unknown}, which are not "
+                              f"parameters of this FMU")
+        return sorted((ref[n] for n in names), key=int)
+
     lines = ["  <ModelStructure>"]
     if version == 2:
-        # outputs hold the value of the last doStep: no direct feedthrough of the inputs
         lines += ["    <Outputs>",
-                  *[f"      <Unknown{_attr('index', index[v['name']])}"
-                    f"{_attr('dependencies', '')}/>" for v in outputs],
+                  *[f"      <Unknown{_attr('index', index[v['name']])}{_deps([])}/>"
+                    for v in outputs],
                   "    </Outputs>", "    <InitialUnknowns>",
-                  *[f"      <Unknown{_attr('index', index[v['name']])}/>"
-                    for v in sorted(initial, key=lambda v: index[v["name"]])],
+                  *[f"      <Unknown{_attr('index', index[v['name']])}"
+                    f"{_deps(initial_deps(v['name']))}/>" for v in initial],
                   "    </InitialUnknowns>"]
     else:
-        lines += [f"    <Output{_attr('valueReference', v['vr'])}{_attr('dependencies', '')}/>"
-                  for v in outputs]
-        lines += [f"    <InitialUnknown{_attr('valueReference', v['vr'])}/>" for v in initial]
+        lines += [f"    <Output{_attr('valueReference', v['vr'])}{_deps([])}/>" for v in outputs]
+        lines += [f"    <InitialUnknown{_attr('valueReference', v['vr'])}"
+                  f"{_deps(initial_deps(v['name']))}/>" for v in initial]
     return [*lines, "  </ModelStructure>"]
 
 
 def description_xml(version: int, *, ident: str, token: str, description: str,
                     variables: list[dict], units: dict, enumerations: dict, sources=(),
-                    stop_time: float = _DEFAULT_STOP_S) -> str:
+                    stop_time: float = _DEFAULT_STOP_S,
+                    initial_dependencies: dict | None = None) -> str:
     """modelDescription.xml of any pamsim FMU from its variables (the ``ts`` parameter's
-    start value is the default experiment's step size)."""
+    start value is the default experiment's step size); ``initial_dependencies`` as
+    for the ModelStructure (None: every initial unknown depends on every parameter)."""
     ts = next(v["start"] for v in variables if v["name"] == "ts")
     lines = [*_header(version, ident, token, description),
              *_cosim_xml(version, ident, sources if version == 2 else ()),
@@ -237,7 +261,7 @@ def description_xml(version: int, *, ident: str, token: str, description: str,
              "  <ModelVariables>"]
     for v in variables:
         lines += _variable_xml(version, enumerations, v)
-    lines += ["  </ModelVariables>", *_structure_xml(version, variables),
+    lines += ["  </ModelVariables>", *_structure_xml(version, variables, initial_dependencies),
               "</fmiModelDescription>"]
     return "\n".join(lines) + "\n"
 
@@ -251,10 +275,11 @@ def model_description(controller: str, fmi_version: int = 2, table=None,
     ident = table.MODEL_NAMES[controller]
     desc = (f"{ident} tracking controller for an antagonistic PAM actuator (pamsim); "
             "inputs: measured angle y and the reference r_ahead, preview samples ahead; "
-            "fixed communication step ts")
+            "a sampled-data law at the sample time ts (any communication step)")
     return description_xml(version, ident=ident, token=token, description=desc,
                            variables=_variables(table, controller), units=table.UNITS,
-                           enumerations=table.ENUMERATIONS, sources=SOURCES[2])
+                           enumerations=table.ENUMERATIONS, sources=SOURCES[2],
+                           initial_dependencies=table.INITIAL_DEPENDENCIES)
 
 
 def build_description(controller: str, table=None) -> str:

@@ -253,8 +253,8 @@ def rig_model_description(version: int, variables: list[dict], token: str) -> st
     """modelDescription.xml of PAMRig.fmu."""
     desc = ("The PAM rig (pamsim): a pulley driven by two pneumatic artificial muscles on "
             "MuJoCo, with valve lag, dead time, hysteresis and a potentiometer; inputs: "
-            "differential pressure dP and an external joint torque tau_ext; fixed "
-            "communication step ts")
+            "differential pressure dP and an external joint torque tau_ext; sampled at "
+            "the control period ts (any communication step)")
     return description_xml(version, ident=rig_variables.MODEL_NAME, token=token,
                            description=desc, variables=variables, units=rig_variables.UNITS,
                            enumerations=rig_variables.ENUMERATIONS, sources=RIG_SOURCES[2])
