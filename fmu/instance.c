@@ -97,6 +97,13 @@ static char *resource_dir(pamfmu_calloc_fn alloc, const char *location)
     }
     if (j == 0 || out[j - 1] != '/') out[j++] = '/';
     out[j] = '\0';
+#if defined(_WIN32)
+    /* file:///C:/dir gives /C:/dir: the drive letter starts a Windows path */
+    if (j > 3 && out[0] == '/' && out[2] == ':'
+        && ((out[1] >= 'A' && out[1] <= 'Z') || (out[1] >= 'a' && out[1] <= 'z'))) {
+        memmove(out, out + 1, j);
+    }
+#endif
     return out;
 }
 

@@ -18,6 +18,10 @@
 #include <stdio.h>
 #include <string.h>
 
+#if defined(_WIN32)
+#include <windows.h>
+#endif
+
 typedef struct {
     mjModel *m;
     mjData *d;
@@ -84,10 +88,53 @@ static void free_run(rig_run *run, pamfmu_free_fn release)
     release(run);
 }
 
+#if defined(_WIN32)
+/* The win64 binary imports MuJoCo through a delay-load library: nothing of mujoco.dll is
+ * resolved until the first MuJoCo call. An importer's LoadLibrary of PAMRig.dll does not
+ * search the folder the DLL lies in, so mujoco.dll (bundled beside it) is loaded here by
+ * its full path first; the delay-load helper then finds it already in the process. */
+static int load_mujoco(pamfmu *inst)
+{
+    static HMODULE mujoco = NULL;
+    wchar_t path[MAX_PATH + 16], *slash, *back;
+    HMODULE self = NULL;
+    DWORD n;
+    if (mujoco != NULL) return 1;
+    if (!GetModuleHandleExW(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS
+                            | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCWSTR)(const void *)&mujoco, &self)
+        || (n = GetModuleFileNameW(self, path, MAX_PATH)) == 0 || n >= MAX_PATH) {
+        PAMFMU_LOG_ERROR(inst, "cannot find the folder of the PAMRig binary (Windows error "
+                         "%lu) to load mujoco.dll from", (unsigned long)GetLastError());
+        return 0;
+    }
+    slash = wcsrchr(path, L'/');
+    back = wcsrchr(path, L'\\');
+    if (back != NULL && (slash == NULL || back > slash)) slash = back;
+    wcscpy(slash != NULL ? slash + 1 : path, L"mujoco.dll");
+    mujoco = LoadLibraryW(path);
+    if (mujoco == NULL) {
+        PAMFMU_LOG_ERROR(inst, "cannot load %ls (Windows error %lu): MuJoCo %s needs the "
+                         "Microsoft Visual C++ 2015-2022 runtime (MSVCP140.dll, "
+                         "VCRUNTIME140.dll, VCRUNTIME140_1.dll)", path,
+                         (unsigned long)GetLastError(), PAMRIG_MUJOCO_VERSION);
+        return 0;
+    }
+    return 1;
+}
+#else
+static int load_mujoco(pamfmu *inst)
+{
+    (void)inst;
+    return 1;  /* libmujoco.so is found through the binary's $ORIGIN run path */
+}
+#endif
+
 static rig_run *load_run(pamfmu *inst, double load_kg)
 {
     char path[4096];
     rig_run *run;
+    if (!load_mujoco(inst)) return NULL;
     if (inst->resources == NULL) {
         PAMFMU_LOG_ERROR(inst, "no resource location: the compiled rig model %s is in the "
                          "FMU's resources/ folder", PAMRIG_MODEL_FILE);

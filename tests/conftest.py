@@ -85,6 +85,8 @@ def rig_built(tmp_path_factory):
     out = tmp_path_factory.mktemp("rig-fmus")
     log: list[dict] = []
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {v: pool.submit(build_rig_fmu, out / f"fmi{v}", v, log=log) for v in (2, 3)}
+        # linux64 only: the win64 rig fetches MuJoCo for Windows (tests/test_fmu_win64.py)
+        futures = {v: pool.submit(build_rig_fmu, out / f"fmi{v}", v, platforms=("linux64",),
+                                  log=log) for v in (2, 3)}
         paths = {v: f.result() for v, f in futures.items()}
     return {"paths": paths, "log": log, "dir": out}

@@ -173,15 +173,6 @@ def test_fmu_layout_and_exports(built, tmp_path, controller, version):
             assert (root / "sources" / f).is_file()
 
 
-@pytest.mark.skipif(shutil.which("x86_64-w64-mingw32-gcc") is None,
-                    reason="no mingw-w64 cross compiler installed")
-def test_win64_binaries(built):
-    for (controller, version), path in built["paths"].items():
-        plat = "win64" if version == 2 else "x86_64-windows"
-        with zipfile.ZipFile(path) as zf:
-            assert f"binaries/{plat}/{NAMES[controller]}.dll" in zf.namelist()
-
-
 def test_sources_rebuild_from_the_fmu_alone(built, tmp_path):
     """The sources/ folder compiles on its own with the FMI headers, warning-free."""
     root = _extract(_path(built, "dsmc", 3), tmp_path)

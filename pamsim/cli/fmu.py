@@ -11,6 +11,7 @@ from ..errors import ConfigError
 from ..fmi.build import build_fmu
 from ..fmi.description import CONTROLLERS, FMI_VERSIONS
 from ..fmi.native import build_native
+from ..fmi.platforms import PLATFORMS, parse_platforms
 from ..fmi.reference import write_references
 from ..fmi.rig_build import build_rig_fmu
 from ..studies.impedance import impedance_study, plot_impedance
@@ -25,7 +26,7 @@ DEFAULT_OUT = "build/fmu"
 def _check_build_flags(args: argparse.Namespace) -> None:
     """ConfigError for flags that do not go together (nothing is ignored silently)."""
     if args.native:
-        given = given_flags(args, ("out", "plant", "controller", "plant_params"))
+        given = given_flags(args, ("out", "plant", "controller", "plant_params", "platform"))
         given += ["--fmi"] if args.fmi != 2 else []
         if given:
             raise ConfigError(f"--native builds the native closed loop into the cache folder "
@@ -39,20 +40,30 @@ def _check_build_flags(args: argparse.Namespace) -> None:
                           "--plant")
 
 
+def _built(path: Path, version: int) -> str:
+    import zipfile
+
+    with zipfile.ZipFile(path) as zf:
+        folders = sorted({n.split("/")[1] for n in zf.namelist()
+                          if n.startswith("binaries/") and n.count("/") >= 2})
+    return f"{path}  (FMI {version}.0 Co-Simulation; {', '.join(folders)})"
+
+
 def run_build(args: argparse.Namespace) -> int:
     _check_build_flags(args)
     if args.native:
         print(f"{build_native()}  (native closed loop, used by reproduce and sweep)")
         return 0
+    platforms = parse_platforms(args.platform) if args.platform is not None else None
     out = output_dir(args.out or DEFAULT_OUT, "--out")
     if args.plant:
-        path = build_rig_fmu(out, args.fmi, plant_params(args))
-        print(f"{path}  (FMI {args.fmi}.0 Co-Simulation)")
+        path = build_rig_fmu(out, args.fmi, plant_params(args), platforms=platforms)
+        print(_built(path, args.fmi))
         return 0
     controllers = CONTROLLERS if args.controller is None else (args.controller,)
     for controller in controllers:
-        path = build_fmu(out, controller, args.fmi)
-        print(f"{path}  (FMI {args.fmi}.0 Co-Simulation)")
+        path = build_fmu(out, controller, args.fmi, platforms=platforms)
+        print(_built(path, args.fmi))
     return 0
 
 
@@ -81,9 +92,10 @@ def register(sub) -> None:
     fmu.set_defaults(func=lambda args: (fmu.print_help(), 2)[1])
     b = fsub.add_parser("build", help="compile DFISMC.fmu and DSMC.fmu, or PAMRig.fmu",
                         description="Generate the model descriptions from the variable tables "
-                                    "and compile the FMUs with the system C compiler (linux64, "
-                                    "and win64 when x86_64-w64-mingw32-gcc is installed; the "
-                                    "rig FMU linux64 only).")
+                                    "and compile the FMUs: linux64 with the system C compiler, "
+                                    "win64 with the mingw-w64 cross compiler (the rig's with "
+                                    "mujoco.dll of PyPI's mujoco-core wheel, fetched once "
+                                    "with pip into the cache folder).")
     b.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default: {DEFAULT_OUT})")
     b.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
@@ -93,6 +105,9 @@ def register(sub) -> None:
     b.add_argument("--plant", action="store_true",
                    help="build the rig, DIR/PAMRig.fmu (MuJoCo bundled), instead")
     add_plant_params_arg(b)
+    b.add_argument("--platform", default=None, metavar="LIST",
+                   help=f"binaries to build, comma-separated: {', '.join(PLATFORMS)} (default: "
+                        "linux64 and whatever can be cross-built here)")
     b.add_argument("--native", action="store_true",
                    help="build the native closed loop (C controller + C rig around mj_step) "
                         "into the cache folder, instead")

@@ -4,9 +4,9 @@ The C sources live in ``fmu/`` at the top of the source tree (installed as
 :mod:`pamsim.fmu_sources`); :mod:`.description` generates ``modelDescription.xml``
 (FMI 2 or 3), the ``config.h`` the C code includes and ``buildDescription.xml``
 (FMI 3) from the variable table. The FMI headers come from the installed fmpy
-package. Binaries are compiled with the system C compiler for linux64 and, when
-``x86_64-w64-mingw32-gcc`` is on the PATH, for win64; the exported symbols are
-checked against the FMI function list.
+package. Binaries are compiled with the system C compiler for linux64 and with the
+mingw-w64 cross compiler for win64 (:mod:`.platforms`: by default every platform that
+can be built here); the exported symbols are checked against the FMI function list.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..errors import PamsimError
 from ..resources import fmu_source_dir
 from .description import (
     HEADERS,
@@ -33,27 +32,20 @@ from .description import (
     model_description,
     variable_table,
 )
+from .platforms import EXTENSIONS, FOLDERS, MINGW, FMUBuildError, choose_platforms
 
 __all__ = ["build_fmu", "FMUBuildError", "fmi_include_dir", "exported_functions",
-           "find_compiler", "compile_jobs", "check_exports_elf", "zip_fmu", "platform_dir",
-           "CFLAGS", "MINGW"]
+           "find_compiler", "compile_jobs", "check_exports_elf", "check_exports_pe", "zip_fmu",
+           "platform_dir", "platforms_arg", "CFLAGS", "WIN64_FLAGS", "MINGW"]
 
 #: Flags for every build: C99, all warnings, no fused multiply-add (the core must round
 #: like the Python reference), only the FMI functions exported.
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off", "-fvisibility=hidden",
            "-shared")
 
-#: Platform folders of the binaries, FMI 2 and FMI 3 naming.
-_PLATFORMS = {
-    "linux64": {2: "linux64", 3: "x86_64-linux", "ext": ".so"},
-    "win64": {2: "win64", 3: "x86_64-windows", "ext": ".dll"},
-}
-#: The win64 cross compiler, used when it is installed.
-MINGW = "x86_64-w64-mingw32-gcc"
-
-
-class FMUBuildError(PamsimError, RuntimeError):
-    """The C compiler failed or warned, or a binary lacks an FMI function."""
+#: Flags of a win64 binary: the GCC runtime linked in, so that it needs only
+#: KERNEL32.dll and msvcrt.dll (and, for the rig, mujoco.dll beside it).
+WIN64_FLAGS = ("-static-libgcc",)
 
 
 def fmi_include_dir() -> Path:
@@ -120,7 +112,8 @@ def check_exports_elf(path: Path, fmi_version: int) -> None:
             raise FMUBuildError(f"{path.name} exports more than the FMI functions: {extra}")
 
 
-def _check_exports_pe(path: Path, fmi_version: int) -> None:
+def check_exports_pe(path: Path, fmi_version: int) -> None:
+    """The win64 binary exports every FMI function (mingw's objdump reads its table)."""
     objdump = "x86_64-w64-mingw32-objdump"
     if not shutil.which(objdump):
         raise FMUBuildError(f"cannot check the exports of {path.name}: {objdump} not found")
@@ -131,8 +124,15 @@ def _check_exports_pe(path: Path, fmi_version: int) -> None:
         raise FMUBuildError(f"{path.name} does not export {', '.join(missing)}")
 
 
+def platforms_arg(platforms, win64: bool | None, rig: bool = False) -> tuple[str, ...]:
+    """The platforms of a build from its ``platforms`` and older ``win64`` arguments."""
+    if platforms is None and win64 is not None:
+        platforms = ("linux64", "win64") if win64 else ("linux64",)
+    return choose_platforms(platforms, rig=rig)
+
+
 def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
-              win64: bool | None = None, log: list | None = None) -> Path:
+              platforms=None, win64: bool | None = None, log: list | None = None) -> Path:
     """Generate, compile and zip one controller FMU.
 
     Parameters
@@ -141,8 +141,11 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
         Folder for the FMU (created if missing).
     controller : {"dfismc", "dsmc"}
     fmi_version : {2, 3}
+    platforms : str or sequence of str, optional
+        ``linux64`` and/or ``win64`` (a list or ``"linux64,win64"``); default: linux64 and,
+        when the mingw-w64 cross compiler is installed, win64.
     win64 : bool, optional
-        Also cross-compile for win64; default: when ``x86_64-w64-mingw32-gcc`` exists.
+        Shorthand: True for both platforms, False for linux64 alone.
     log : list, optional
         Receives one dict per compiler run (``cmd``, ``stderr``, ``returncode``).
 
@@ -154,18 +157,18 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
     Raises
     ------
     FMUBuildError
-        If a compiler fails or warns, or a binary lacks an FMI function.
+        If a compiler fails or warns, a binary lacks an FMI function, or a platform asked
+        for cannot be built here.
     """
     controller, version = check_args(controller, fmi_version)
     if sys.platform != "linux":
         raise FMUBuildError(f"the build runs on Linux (linux64 binaries), not {sys.platform}")
+    targets = platforms_arg(platforms, win64)
     table = variable_table()
     source = fmu_source_dir()
     token = instantiation_token(table, controller)
     ident = table.MODEL_NAMES[controller]
     cc = find_compiler()
-    if win64 is None:
-        win64 = shutil.which(MINGW) is not None
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"pamsim-{ident}-") as tmp:
@@ -184,28 +187,23 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
         readme = source / "README.md"
         if readme.is_file():
             shutil.copy2(readme, doc / "README.md")
-        # linux64
-        plat = _PLATFORMS["linux64"]
-        bin_dir = platform_dir(root, version)
-        lib = bin_dir / (ident + plat["ext"])
-        jobs = [(cc, src, SOURCES[version], lib, ("-fPIC",))]
-        dll = None
-        if win64:
-            plat = _PLATFORMS["win64"]
-            bin_dir = platform_dir(root, version, "win64")
-            dll = bin_dir / (ident + plat["ext"])
-            jobs.append((MINGW, src, SOURCES[version], dll, ("-static-libgcc",)))
+        jobs, binaries = [], []
+        for platform in targets:
+            lib = platform_dir(root, version, platform) / (ident + EXTENSIONS[platform])
+            flags = ("-fPIC",) if platform == "linux64" else WIN64_FLAGS
+            jobs.append((cc if platform == "linux64" else MINGW, src, SOURCES[version], lib,
+                         flags))
+            binaries.append((platform, lib))
         compile_jobs(jobs, log)
-        check_exports_elf(lib, version)
-        if dll is not None:
-            _check_exports_pe(dll, version)
+        for platform, lib in binaries:
+            (check_exports_elf if platform == "linux64" else check_exports_pe)(lib, version)
         target = zip_fmu(root, out_dir, ident)
     return target
 
 
 def platform_dir(root: Path, fmi_version: int, platform: str = "linux64") -> Path:
     """``root/binaries/<platform folder of this FMI version>``, created."""
-    path = root / "binaries" / _PLATFORMS[platform][fmi_version]
+    path = root / "binaries" / FOLDERS[platform][fmi_version]
     path.mkdir(parents=True, exist_ok=True)
     return path
 

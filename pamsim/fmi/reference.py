@@ -21,6 +21,7 @@ import numpy as np
 from controllers import DFISMC, PAPER_MODEL
 
 from .build import build_fmu
+from .platforms import HOST
 from .rig_build import build_rig_fmu
 
 __all__ = ["reference_inputs", "reference_outputs", "write_references", "REFERENCE_STEPS",
@@ -82,8 +83,9 @@ def write_references(out_dir, fmus: dict | None = None) -> list[Path]:
     written = []
     with tempfile.TemporaryDirectory(prefix="pamsim-ref-") as tmp:
         if fmus is None:
-            fmus = {"DFISMC": build_fmu(tmp, "dfismc"), "DSMC": build_fmu(tmp, "dsmc"),
-                    "PAMRig": build_rig_fmu(tmp)}
+            fmus = {"DFISMC": build_fmu(tmp, "dfismc", platforms=HOST),
+                    "DSMC": build_fmu(tmp, "dsmc", platforms=HOST),
+                    "PAMRig": build_rig_fmu(tmp, platforms=HOST)}
         for model, path in fmus.items():
             for suffix, table in (("in", reference_inputs(model)),
                                   ("ref", reference_outputs(path, model))):

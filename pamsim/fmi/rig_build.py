@@ -10,15 +10,18 @@ PAMRig.fmu holds
   read by the same libmujoco that wrote it;
 - ``binaries/<platform>/PAMRig.so`` (the rig's C terms, fmu/pamrig.c, the FMI layer)
   and beside it the ``libmujoco.so`` of the installed mujoco wheel, found through
-  ``$ORIGIN``;
+  ``$ORIGIN``; for win64 (``binaries/win64`` / ``x86_64-windows``, built with the
+  mingw-w64 cross compiler) ``PAMRig.dll`` and the ``mujoco.dll`` of PyPI's mujoco-core
+  wheel of the same version for win_amd64 (:func:`pamsim.fmi.platforms.windows_mujoco`),
+  which PAMRig.dll loads from its own folder;
 - ``documentation/``: fmu/README.md, MuJoCo's licence and its third-party notices from
   the wheel, and the plant parameters the FMU was built with (``plant.toml``);
 - ``sources/``: the C files with the generated ``config.h`` and ``pamrig_params.h`` (and
   ``buildDescription.xml`` for FMI 3), to compile the FMU for another platform against
   MuJoCo of the same version (its headers and library are not included).
 
-Linux only: the mujoco wheel has no Windows library to bundle, so there is no win64
-binary of the rig even where mingw is installed.
+The compiled model in resources/ is MuJoCo's binary format of this version, read alike
+by the Linux and the Windows library.
 """
 
 from __future__ import annotations
@@ -38,14 +41,19 @@ from ..plant.params import PlantParams
 from ..plant.params_file import params_to_toml
 from ..resources import fmu_source_dir
 from .build import (
+    MINGW,
+    WIN64_FLAGS,
     FMUBuildError,
     check_exports_elf,
+    check_exports_pe,
     compile_jobs,
     find_compiler,
     platform_dir,
+    platforms_arg,
     zip_fmu,
 )
 from .description import FMI_VERSIONS
+from .platforms import windows_mujoco
 from .rig_description import (
     MODEL_FILE,
     RIG_HEADERS,
@@ -103,8 +111,28 @@ def _documentation(root: Path, mj: MujocoFiles, params: PlantParams) -> None:
         params, header=f"The plant parameters PAMRig.fmu was built with (MuJoCo {mj.version})."))
 
 
+def _binary_jobs(root: Path, src: Path, version: int, mj: MujocoFiles, targets) -> list:
+    """The compiler job per platform (its MuJoCo library copied beside the binary)."""
+    jobs = []
+    for platform in targets:
+        bin_dir = platform_dir(root, version, platform)
+        ident = rig_variables.MODEL_NAME
+        if platform == "linux64":
+            shutil.copy2(mj.library, bin_dir / mj.library.name)
+            libs = (f"-L{bin_dir}", f"-l:{mj.library.name}", "-Wl,-rpath,$ORIGIN")
+            jobs.append((find_compiler(), src, RIG_SOURCES[version], bin_dir / f"{ident}.so",
+                         ("-fPIC", f"-I{mj.include}"), libs))
+            continue
+        win = windows_mujoco(mj.version)
+        shutil.copy2(win.dll, bin_dir / win.dll.name)
+        libs = (f"-L{win.delay_lib.parent}", "-lmujoco_delay")
+        jobs.append((MINGW, src, RIG_SOURCES[version], bin_dir / f"{ident}.dll",
+                     (*WIN64_FLAGS, f"-I{win.include}"), libs))
+    return jobs
+
+
 def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = None, *,
-                  ts: float = PAPER_TS, log: list | None = None) -> Path:
+                  ts: float = PAPER_TS, platforms=None, log: list | None = None) -> Path:
     """Generate, compile and zip PAMRig.fmu.
 
     Parameters
@@ -116,7 +144,11 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
         The plant; its values are the FMU parameters' start values, and those of the
         fields compiled into the model are fixed (defaults: ``PlantParams()``).
     ts : float
-        Control period = the FMU's communication step [s]; physics at ts / 5.
+        Control period = the FMU's sample time [s]; physics at ts / 5.
+    platforms : str or sequence of str, optional
+        ``linux64`` and/or ``win64``; default: linux64 and, when the mingw-w64 cross
+        compiler is installed and MuJoCo for Windows can be had (cached, or fetched with
+        pip), win64.
     log : list, optional
         Receives one dict per compiler run (``cmd``, ``stderr``, ``returncode``).
 
@@ -132,6 +164,7 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
     if sys.platform != "linux":
         raise FMUBuildError(f"the rig FMU builds on Linux (linux64), not {sys.platform}")
     params = params if params is not None else PlantParams()
+    targets = platforms_arg(platforms, None, rig=True)
     mj = mujoco_files()
     ident = rig_variables.MODEL_NAME
     variables = rig_variables_for(params, ts)
@@ -152,17 +185,15 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
             shutil.copy2(fmu_source_dir() / name, src / name)
         (src / "pamrig_params.h").write_text(header)
         (src / "config.h").write_text(rig_config_header(variables, token, params.force,
-                                                        load_body(params, ts)))
+                                                        load_body(params, ts), mj.version))
         if fmi_version == 3:
             (src / "buildDescription.xml").write_text(rig_build_description(mj.version))
         (root / "modelDescription.xml").write_text(
             rig_model_description(fmi_version, variables, token))
         _documentation(root, mj, params)
-        bin_dir = platform_dir(root, fmi_version)
-        shutil.copy2(mj.library, bin_dir / mj.library.name)
-        lib = bin_dir / f"{ident}.so"
-        libs = (f"-L{bin_dir}", f"-l:{mj.library.name}", "-Wl,-rpath,$ORIGIN")
-        compile_jobs([(find_compiler(), src, RIG_SOURCES[fmi_version], lib,
-                       ("-fPIC", f"-I{mj.include}"), libs)], log)
-        check_exports_elf(lib, fmi_version)
+        jobs = _binary_jobs(root, src, fmi_version, mj, targets)
+        compile_jobs(jobs, log)
+        for job in jobs:
+            lib = job[3]
+            (check_exports_elf if lib.suffix == ".so" else check_exports_pe)(lib, fmi_version)
         return zip_fmu(root, out_dir, ident)

@@ -313,10 +313,11 @@ def _load_lines(variables: list[dict]) -> list[str]:
 
 
 def rig_config_header(variables: list[dict], token: str, force: ForceCoeffs,
-                      load_body_name: str) -> str:
+                      load_body_name: str, mujoco_version: str = "") -> str:
     """config.h of PAMRig.fmu: the generic preamble, the parameter mapping onto
     pamrig_config, the checks, the force coefficients of the build and the outputs."""
     defines = {"PAMRIG_MODEL_FILE": (f'"{MODEL_FILE}"', "the compiled model in resources/"),
+               "PAMRIG_MUJOCO_VERSION": (f'"{mujoco_version}"', "MuJoCo of the build"),
                "PAMRIG_LOAD_BODY": (f'"{load_body_name}"', "the body build_model adds for "
                                     "a load"),
                "PAMRIG_REF_LOAD_KG": (REF_LOAD_KG, "load compiled into the model [kg]")}

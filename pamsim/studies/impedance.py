@@ -21,6 +21,7 @@ from ..errors import ConfigError
 from ..fmi.archive import check_archive, fmu_file
 from ..fmi.build import build_fmu
 from ..fmi.plant import FMUPlant, FMUPlantIO
+from ..fmi.platforms import HOST
 from ..fmi.rig_build import build_rig_fmu
 from ..laws import FMU_PREFIX, make_controller
 from ..loop import RunRecord, run_loop
@@ -75,9 +76,9 @@ def impedance_study(plant_fmu=None, controller_fmu=None, *, cycles: int = 3,
     _check(plant_fmu, controller_fmu, cycles, warmup_cycles, load_kg)
     with tempfile.TemporaryDirectory(prefix="pamsim-impedance-") as tmp:
         if plant_fmu is None:
-            plant_fmu = build_rig_fmu(tmp)
+            plant_fmu = build_rig_fmu(tmp, platforms=HOST)
         if controller_fmu is None:
-            controller_fmu = build_fmu(tmp, "dfismc")
+            controller_fmu = build_fmu(tmp, "dfismc", platforms=HOST)
         traj = scenario(SCENARIO)
         model = design_model("mujoco")
         period = traj.steps(model.ts, 1)
