@@ -185,24 +185,31 @@ def test_sources_rebuild_from_the_fmu_alone(built, tmp_path):
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
-def test_fmpy_rebuilds_the_binary_from_build_description(built, tmp_path):
-    """An importer compiling sources/ from buildDescription.xml gets the same controller."""
+@pytest.mark.parametrize("controller,version", [("dfismc", 2), ("dsmc", 3)])
+def test_fmpy_compiles_the_source_fmu_into_the_same_controller(built, tmp_path, controller,
+                                                                version):
+    """A source FMU: a copy without binaries/, compiled by fmpy (CMake, from
+    <SourceFiles> in FMI 2, sources/buildDescription.xml in FMI 3) in a fresh folder,
+    gives the shipped binary's outputs."""
     from fmpy import simulate_fmu
     from fmpy.build import build_platform_binary
 
-    root = _extract(_path(built, "dsmc", 3), tmp_path / "unzipped")
+    shipped = _path(built, controller, version)
+    root = _extract(shipped, tmp_path / "unzipped")
     shutil.rmtree(root / "binaries")
     (tmp_path / "cmake-build").mkdir()
     build_platform_binary(root, tmp_path / "cmake-build")
-    assert (root / "binaries" / "x86_64-linux" / "DSMC.so").is_file()
+    plat = "linux64" if version == 2 else "x86_64-linux"
+    assert (root / "binaries" / plat / f"{NAMES[controller]}.so").is_file()
     t = np.arange(201) * TS
     table = np.array(list(zip(t, np.sin(3 * t), np.full_like(t, 2.0), strict=True)),
                      dtype=[("time", np.float64), ("y", np.float64), ("r_ahead", np.float64)])
-    rebuilt = simulate_fmu(str(root), stop_time=1.0, input=table, output=["dP"])
-    original = simulate_fmu(str(_path(built, "dsmc", 3)), stop_time=1.0, input=table,
-                            output=["dP"])
+    outputs = ["dP", "S", "p_hat", "e"]
+    rebuilt = simulate_fmu(str(root), stop_time=1.0, input=table, output=outputs)
+    original = simulate_fmu(str(shipped), stop_time=1.0, input=table, output=outputs)
     assert np.ptp(original["dP"]) > 0.01
-    assert np.max(np.abs(rebuilt["dP"] - original["dP"])) <= 1e-12
+    for name in outputs:
+        assert np.max(np.abs(rebuilt[name] - original[name])) <= 1e-12, name
 
 
 def test_cli_builds_one_controller(built, tmp_path):
