@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Trajectory", "sine", "gait", "scenario", "SCENARIOS", "knee_fourier",
+__all__ = ["Trajectory", "sine", "gait", "scenario", "SCENARIOS", "knee_fourier", "knee_peak_deg",
            "SINE_AMPLITUDE_DEG", "SINE_FREQS_HZ", "GAIT_CYCLES_S", "GAIT_PEAK_DEG",
            "DEFAULT_CYCLES"]
 
@@ -132,11 +132,16 @@ def gait(cycle_s: float, peak_deg: float = GAIT_PEAK_DEG) -> Trajectory:
     """
     if not (cycle_s > 0 and math.isfinite(cycle_s)):
         raise ConfigError(f"gait cycle time must be > 0 s, got {cycle_s!r}")
-    base = knee_fourier()
-    unit = Trajectory("unit", 1.0, base)
-    peak = float(np.max(unit(np.linspace(0.0, 1.0, 100_001))))  # grid error < 1e-8 deg
     name = f"gait-{cycle_s:g}s"
-    return Trajectory(name, float(cycle_s), base * (peak_deg / peak))
+    return Trajectory(name, float(cycle_s), knee_fourier() * (peak_deg / knee_peak_deg()))
+
+
+@lru_cache(maxsize=1)
+def knee_peak_deg() -> float:
+    """Maximum of the fitted knee curve (:func:`knee_fourier`) over one cycle [deg], on a
+    grid of 100 001 phases (grid error < 1e-8 deg): the gait's scale is peak / this."""
+    unit = Trajectory("unit", 1.0, knee_fourier())
+    return float(np.max(unit(np.linspace(0.0, 1.0, 100_001))))
 
 
 #: Gait-cycle times of the knee pattern [s] (Section 4.1).

@@ -12,12 +12,14 @@ from ..fmi.build import build_fmu
 from ..fmi.description import CONTROLLERS, FMI_VERSIONS
 from ..fmi.native import build_native
 from ..fmi.platforms import PLATFORMS, parse_platforms
+from ..fmi.ref_build import build_reference_fmu
 from ..fmi.reference import write_references
 from ..fmi.rig_build import build_rig_fmu
 from ..studies.impedance import impedance_study, plot_impedance
 from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
 
-__all__ = ["register", "run_build", "run_impedance", "run_reference"]
+__all__ = ["register", "run_build", "run_impedance", "run_reference", "run_system",
+           "run_exchange"]
 
 #: Where ``pamsim fmu build`` writes the FMUs unless told.
 DEFAULT_OUT = "build/fmu"
@@ -26,12 +28,16 @@ DEFAULT_OUT = "build/fmu"
 def _check_build_flags(args: argparse.Namespace) -> None:
     """ConfigError for flags that do not go together (nothing is ignored silently)."""
     if args.native:
-        given = given_flags(args, ("out", "plant", "controller", "plant_params", "platform"))
+        given = given_flags(args, ("out", "plant", "controller", "plant_params", "platform",
+                                   "reference"))
         given += ["--fmi"] if args.fmi != 2 else []
         if given:
             raise ConfigError(f"--native builds the native closed loop into the cache folder "
                               f"(PAMSIM_CACHE_DIR); {listed(given, 'does', 'do')} not apply "
                               f"to it")
+    elif args.reference and (args.plant or args.controller or args.plant_params):
+        raise ConfigError("--reference builds Reference.fmu alone; --plant, --controller and "
+                          "--plant-params do not apply to it")
     elif args.plant and args.controller:
         raise ConfigError(f"--plant builds the rig FMU; --controller {args.controller} does not "
                           f"apply to it (build the controllers without --plant)")
@@ -60,10 +66,38 @@ def run_build(args: argparse.Namespace) -> int:
         path = build_rig_fmu(out, args.fmi, plant_params(args), platforms=platforms)
         print(_built(path, args.fmi))
         return 0
+    if args.reference:
+        print(_built(build_reference_fmu(out, args.fmi, platforms=platforms), args.fmi))
+        return 0
     controllers = CONTROLLERS if args.controller is None else (args.controller,)
     for controller in controllers:
         path = build_fmu(out, controller, args.fmi, platforms=platforms)
         print(_built(path, args.fmi))
+    return 0
+
+
+def run_system(args: argparse.Namespace) -> int:
+    from ..fmi.system import build_system
+
+    platforms = parse_platforms(args.platform) if args.platform is not None else None
+    out = output_dir(args.out, "--out")
+    for path in build_system(out, scenario_id=args.scenario, load_kg=args.load,
+                             controller=args.controller, fmi_version=args.fmi,
+                             platforms=platforms):
+        print(path)
+    return 0
+
+
+def run_exchange(args: argparse.Namespace) -> int:
+    from ..docblocks import replace_block
+    from ..fmi.exchange import exchange_block, exchange_study
+
+    if args.write is not None:
+        output_file(args.write, "--write", suffixes=(".md",))
+    table = exchange_block(exchange_study(args.controller), args.controller)
+    print(table)
+    if args.write is not None:
+        replace_block(args.write, "fmu-exchange", table)
     return 0
 
 
@@ -104,6 +138,8 @@ def register(sub) -> None:
                    help="build only this controller (default: both)")
     b.add_argument("--plant", action="store_true",
                    help="build the rig, DIR/PAMRig.fmu (MuJoCo bundled), instead")
+    b.add_argument("--reference", action="store_true",
+                   help="build the paper's reference trajectories, DIR/Reference.fmu, instead")
     add_plant_params_arg(b)
     b.add_argument("--platform", default=None, metavar="LIST",
                    help=f"binaries to build, comma-separated: {', '.join(PLATFORMS)} (default: "
@@ -123,6 +159,7 @@ def register(sub) -> None:
     imp.add_argument("--plot", type=Path, metavar="FILE.png", help="save the figure")
     imp.add_argument("--json", action="store_true", help="print one JSON document")
     imp.set_defaults(func=run_impedance)
+    _register_system(fsub)
     ref = fsub.add_parser("reference", help="reference inputs and outputs of the FMUs (CSV)",
                           description="Write <model>_in.csv and <model>_ref.csv of DFISMC, DSMC "
                                       "and PAMRig (FMI 2, built into a temporary folder) for "
@@ -130,3 +167,35 @@ def register(sub) -> None:
     ref.add_argument("--out", type=Path, default=Path("docs/fmu"), metavar="DIR",
                      help="output folder (default: docs/fmu)")
     ref.set_defaults(func=run_reference)
+
+
+def _register_system(fsub) -> None:
+    from ..trajectories import SCENARIOS
+
+    sysp = fsub.add_parser("system", help="the paper's closed loop as PAMLoop.ssp and "
+                           "PAMLoop.fmu", description="Build Reference.fmu, a controller FMU "
+                           "and PAMRig.fmu and write them as one system: PAMLoop.ssp (SSP 1.0, "
+                           "a parameter set per scenario, load and exchange) and PAMLoop.fmu "
+                           "(FMPy's container FMU, no inputs).")
+    sysp.add_argument("--out", type=Path, default=Path(DEFAULT_OUT), metavar="DIR",
+                      help=f"output folder (default: {DEFAULT_OUT})")
+    sysp.add_argument("--scenario", choices=list(SCENARIOS), default="sine-0.5hz",
+                      help="the parameter set the SSP binds (default: sine-0.5hz)")
+    sysp.add_argument("--load", type=float, default=0.0, metavar="KG",
+                      help="load mass of that set [kg] (default: 0; sets for 0 and 2.5 kg "
+                           "are always in)")
+    sysp.add_argument("--controller", choices=CONTROLLERS, default="dfismc",
+                      help="the law in the loop (default: dfismc)")
+    sysp.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                      help="FMI version of the three FMUs (default: 2)")
+    sysp.add_argument("--platform", default=None, metavar="LIST",
+                      help="binaries, as for pamsim fmu build")
+    sysp.set_defaults(func=run_system)
+    ex = fsub.add_parser("exchange", help="RMSTE of the loop under Gauss-Seidel and Jacobi "
+                         "masters", description="The closed loop of PAMLoop.ssp under each "
+                         "master's exchange, with the d + 1 remedy for a Jacobi master: "
+                         "RMSTE per scenario and load (docs/fmu.md).")
+    ex.add_argument("--controller", choices=CONTROLLERS, default="dfismc")
+    ex.add_argument("--write", type=Path, default=None, metavar="FILE.md",
+                    help="also put the table into the fmu-exchange block of FILE.md")
+    ex.set_defaults(func=run_exchange)

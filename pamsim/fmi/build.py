@@ -36,7 +36,8 @@ from .platforms import EXTENSIONS, FOLDERS, MINGW, FMUBuildError, choose_platfor
 
 __all__ = ["build_fmu", "FMUBuildError", "fmi_include_dir", "exported_functions",
            "find_compiler", "compile_jobs", "check_exports_elf", "check_exports_pe", "zip_fmu",
-           "platform_dir", "platforms_arg", "CFLAGS", "WIN64_FLAGS", "MINGW"]
+           "platform_dir", "platforms_arg", "compile_binaries", "CFLAGS", "WIN64_FLAGS",
+           "MINGW"]
 
 #: Flags for every build: C99, all warnings, no fused multiply-add (the core must round
 #: like the Python reference), only the FMI functions exported.
@@ -168,7 +169,6 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
     source = fmu_source_dir()
     token = instantiation_token(table, controller)
     ident = table.MODEL_NAMES[controller]
-    cc = find_compiler()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"pamsim-{ident}-") as tmp:
@@ -187,18 +187,27 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
         readme = source / "README.md"
         if readme.is_file():
             shutil.copy2(readme, doc / "README.md")
-        jobs, binaries = [], []
-        for platform in targets:
-            lib = platform_dir(root, version, platform) / (ident + EXTENSIONS[platform])
-            flags = ("-fPIC",) if platform == "linux64" else WIN64_FLAGS
-            jobs.append((cc if platform == "linux64" else MINGW, src, SOURCES[version], lib,
-                         flags))
-            binaries.append((platform, lib))
-        compile_jobs(jobs, log)
-        for platform, lib in binaries:
-            (check_exports_elf if platform == "linux64" else check_exports_pe)(lib, version)
+        compile_binaries(root, SOURCES[version], version, ident, targets, log)
         target = zip_fmu(root, out_dir, ident)
     return target
+
+
+def compile_binaries(root: Path, sources, fmi_version: int, ident: str, targets,
+                     log: list | None = None) -> None:
+    """Compile ``root/sources`` (a model with no library but libm) into
+    ``root/binaries/<platform>/<ident>`` for each of ``targets``, side by side, and check
+    each binary's exports."""
+    src, jobs = root / "sources", []
+    for platform in targets:
+        lib = platform_dir(root, fmi_version, platform) / (ident + EXTENSIONS[platform])
+        if platform == "linux64":
+            jobs.append((find_compiler(), src, sources, lib, ("-fPIC",)))
+        else:
+            jobs.append((MINGW, src, sources, lib, WIN64_FLAGS))
+    compile_jobs(jobs, log)
+    for job in jobs:
+        lib = job[3]
+        (check_exports_elf if lib.suffix == ".so" else check_exports_pe)(lib, fmi_version)
 
 
 def platform_dir(root: Path, fmi_version: int, platform: str = "linux64") -> Path:

@@ -24,6 +24,7 @@ from ..fmu_sources import variables
 from ..resources import fmu_source_dir
 
 __all__ = ["variable_table", "model_description", "build_description", "config_header",
+           "source_build_description",
            "instantiation_token", "check_args", "description_xml", "config_preamble",
            "c_number", "source_hash", "loop_config_header", "CONTROLLERS", "FMI_VERSIONS",
            "SOURCES", "HEADERS"]
@@ -283,14 +284,18 @@ def model_description(controller: str, fmi_version: int = 2, table=None,
 
 
 def build_description(controller: str, table=None) -> str:
-    """sources/buildDescription.xml of an FMI 3 FMU."""
+    """sources/buildDescription.xml of an FMI 3 controller FMU."""
     table = table or variable_table()
-    ident = table.MODEL_NAMES[controller]
+    return source_build_description(table.MODEL_NAMES[controller], SOURCES[3])
+
+
+def source_build_description(ident: str, sources) -> str:
+    """sources/buildDescription.xml of an FMI 3 FMU of C99 ``sources`` and libm."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<fmiBuildDescription fmiVersion="3.0">',
              f"  <BuildConfiguration{_attr('modelIdentifier', ident)}>",
              '    <SourceFileSet language="C99">']
-    lines += [f"      <SourceFile{_attr('name', f)}/>" for f in SOURCES[3]]
+    lines += [f"      <SourceFile{_attr('name', f)}/>" for f in sources]
     lines += ['      <IncludeDirectory name="."/>',
               "    </SourceFileSet>",
               '    <Library name="m"/>',

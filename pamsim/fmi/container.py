@@ -1,0 +1,126 @@
+"""``PAMLoop.fmu``: the paper's closed loop in one co-simulation FMU with no inputs.
+
+Reference.fmu, a controller FMU and PAMRig.fmu, connected as in PAMLoop.ssp
+(:mod:`pamsim.fmi.system`), nested in FMPy's container FMU (``fmpy.container_fmu``):
+its binary (for linux64, win64 and macOS, shipped with FMPy) steps the three at the
+sample time and passes the connections between them. Its outputs are the system's
+(``r``, ``y``, ``theta``, ``u``); its parameters set the nested FMUs' scenario, preview,
+dead time, period and load, with the start values of the parameter set asked for.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from .. import __version__
+from ..units import DEG, MPA
+from .system import CONNECTIONS, OUTPUTS, SYSTEM, parameter_set
+
+__all__ = ["write_container", "CONTAINER_TYPES"]
+
+#: The container's variable types by the nested FMU's type (its runner knows FMI 3's names).
+CONTAINER_TYPES = {"Real": "Float64", "Float64": "Float64", "Integer": "Int32",
+                   "Int32": "Int32", "Enumeration": "Int32", "Int64": "Int64",
+                   "Boolean": "Boolean"}
+
+
+def _variable(name: str, causality: str, kind: str, start=None, unit=None, description=None):
+    from fmpy.model_description import ModelVariable
+
+    var = ModelVariable(name=name, type=kind, causality=causality,
+                        variability="fixed" if causality == "parameter" else "discrete",
+                        initial="calculated" if causality == "output" else None,
+                        description=description)
+    var.unit = unit
+    if start is not None:
+        var.start = str(start)
+    return var
+
+
+def _fix_types(path: Path, fmi_version: int) -> None:
+    """FMPy 0.3.32 writes FMI 2 type names (Real, Integer, Enumeration) into
+    container.json, which its runner does not know: name them as it expects."""
+    tmp = path.with_name(path.name + ".tmp")
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "resources/container.json":
+                config = json.loads(data)
+                for entry in (*config["connections"], *config["variables"]):
+                    entry["variableType"] = CONTAINER_TYPES[entry["variableType"]]
+                data = json.dumps(config, indent=2).encode()
+            dst.writestr(item, data)
+    tmp.replace(path)
+
+
+def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
+                    load_kg: float = 0.0, exchange: str = "gauss-seidel") -> Path:
+    """``out_dir/PAMLoop.fmu`` of ``fmus`` (as :func:`pamsim.fmi.system.write_ssp`), its
+    parameters starting at the set of ``scenario_id``, ``load_kg`` and ``exchange``."""
+    from fmpy import read_model_description
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, Unknown
+
+    ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
+    mds = {name: read_model_description(str(path)) for name, path in fmus.items()}
+    version = mds[ident].fmiMajorVersion
+    comps = {name: Component(name=name, filename=Path(path), modelDescription=mds[name])
+             for name, path in fmus.items()}
+    var = {name: {v.name: v for v in md.modelVariables} for name, md in mds.items()}
+    role = {"CTL": ident}
+    connections = [Connection(comps[role.get(a, a)], [var[role.get(a, a)][out]],
+                              comps[role.get(b, b)], [var[role.get(b, b)][inp]])
+                   for a, out, b, inp in CONNECTIONS]
+    real = "Float64" if version == 3 else "Real"
+    integer = "Int32" if version == 3 else "Integer"
+    mappings, outputs = {}, []
+    for name, (comp, out, unit) in OUTPUTS.items():
+        v = _variable(name, "output", real, unit=unit,
+                      description=f"{role.get(comp, comp)}.{out}")
+        mappings[v] = [(comps[role.get(comp, comp)], var[role.get(comp, comp)][out])]
+        outputs.append(v)
+    for pname, (kind, value) in parameter_set(ident, scenario_id, load_kg, exchange).items():
+        comp, inner = pname.split(".", 1)
+        start = ([i for i, item in enumerate(var["Reference"]["scenario"].declaredType.items)
+                  if item.name == value][0] if kind == "Enumeration" else value)
+        v = _variable(pname.replace(".", "_"), "parameter",
+                      real if kind == "Real" else integer, start=start,
+                      description=f"{pname} (start: {value})")
+        mappings[v] = [(comps[comp], var[comp][inner])]
+    ts = float(var["PAMRig"]["ts"].start)
+    time = _variable("time", "independent", real)
+    time.variability, time.initial = "continuous", None
+    md = ModelDescription(
+        fmiVersion=f"{version}.0", modelName=SYSTEM,
+        instantiationToken="{" + str(uuid.uuid4()) + "}",
+        description="The paper's closed loop (pamsim): Reference, controller and rig in FMPy's "
+                    "container", generationTool=f"pamsim {__version__} (pamsim fmu system)",
+        defaultExperiment=DefaultExperiment(startTime="0", stopTime="10", stepSize=repr(ts)),
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=ts),
+        modelVariables=[time, *mappings])
+    from fmpy.model_description import BaseUnit, Unit
+
+    md.unitDefinitions = [Unit(name="deg", baseUnit=BaseUnit(rad=1, factor=DEG)),
+                          Unit(name="MPa", baseUnit=BaseUnit(kg=1, m=-1, s=-2, factor=MPA))]
+    for v in outputs:
+        md.outputs.append(Unknown(variable=v, dependencies=[], dependenciesKind=[]))
+        md.initialUnknowns.append(Unknown(variable=v))
+    config = Configuration(parallelDoStep=False, modelDescription=md,
+                           components=list(comps.values()), connections=connections,
+                           variableMappings={v: m for v, m in mappings.items()})
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{SYSTEM}.fmu"
+    with tempfile.TemporaryDirectory(prefix="pamsim-container-") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        built = Path(tmp) / f"{SYSTEM}.fmu"
+        create_container_fmu(config, stage, built)
+        _fix_types(built, version)
+        built.replace(target)
+    return target
