@@ -19,7 +19,7 @@ from ..studies.impedance import impedance_study, plot_impedance
 from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
 
 __all__ = ["register", "run_build", "run_impedance", "run_reference", "run_system",
-           "run_exchange"]
+           "run_exchange", "run_versions"]
 
 #: Where ``pamsim fmu build`` writes the FMUs unless told.
 DEFAULT_OUT = "build/fmu"
@@ -98,6 +98,19 @@ def run_exchange(args: argparse.Namespace) -> int:
     print(table)
     if args.write is not None:
         replace_block(args.write, "fmu-exchange", table)
+    return 0
+
+
+def run_versions(args: argparse.Namespace) -> int:
+    from ..docblocks import replace_block
+    from ..fmi.platforms import versions_block
+
+    if args.write is not None:
+        output_file(args.write, "--write", suffixes=(".md",))
+    table = versions_block()
+    print(table)
+    if args.write is not None:
+        replace_block(args.write, "fmu-versions", table)
     return 0
 
 
@@ -199,3 +212,9 @@ def _register_system(fsub) -> None:
     ex.add_argument("--write", type=Path, default=None, metavar="FILE.md",
                     help="also put the table into the fmu-exchange block of FILE.md")
     ex.set_defaults(func=run_exchange)
+    ver = fsub.add_parser("versions", help="the versions the FMUs are built with",
+                          description="FMI, SSP, the MuJoCo bundled in PAMRig.fmu and FMPy, as "
+                                      "read from this installation (docs/fmu.md).")
+    ver.add_argument("--write", type=Path, default=None, metavar="FILE.md",
+                     help="also put the table into the fmu-versions block of FILE.md")
+    ver.set_defaults(func=run_versions)

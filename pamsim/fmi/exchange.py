@@ -86,11 +86,12 @@ def cosimulate(controller, plant, reference, n_steps: int, exchange: str = "gaus
 def _run(law: str, sid: str, load_kg: float, exchange: str, model, cycles: int) -> float:
     from ..laws import make_controller
     from ..plant import Plant
+    from ..plant.factory import DEFAULT_SEED
 
     traj = scenario(sid)
     ctl = make_controller(law, model, period_s=traj.period_s)
-    return cosimulate(ctl, Plant(load_kg=load_kg), traj, traj.steps(model.ts, cycles),
-                      exchange).rmste_deg
+    plant = Plant(load_kg=load_kg, seed=DEFAULT_SEED)  # the noise of pamsim track's runs
+    return cosimulate(ctl, plant, traj, traj.steps(model.ts, cycles), exchange).rmste_deg
 
 
 def exchange_study(law: str = "dfismc", scenarios=None, loads=EXCHANGE_LOADS,
@@ -100,7 +101,8 @@ def exchange_study(law: str = "dfismc", scenarios=None, loads=EXCHANGE_LOADS,
 
     The controller has the FMUs' start values (the paper's model, Table 2, and gains,
     Table 3) and the scenario's period; the plant is pamsim's MuJoCo plant with its
-    potentiometer noise; ten cycles from the start, as the paper records them.
+    potentiometer noise (the seed of ``pamsim track``); ten cycles from the start, as the
+    paper records them.
     """
     rows = []
     for sid in scenarios or SCENARIOS:
