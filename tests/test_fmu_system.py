@@ -219,3 +219,31 @@ def test_the_exchange_table_of_the_docs_is_current():
     lines = read_block(doc, "fmu-exchange").splitlines()
     for row in exchange_block(exchange_study(scenarios=["sine-1.0hz"])).splitlines()[2:]:
         assert row in lines, f"docs/fmu.md's exchange table is stale: {row}"
+
+
+def test_the_versions_the_docs_name_are_those_of_the_build():
+    """docs/fmu.md names versions only in its generated table, and the table is this
+    installation's (pamsim fmu versions --write docs/fmu.md)."""
+    import re
+    from pathlib import Path
+
+    from pamsim.docblocks import read_block
+    from pamsim.fmi.platforms import versions_block
+
+    doc = Path(__file__).resolve().parent.parent / "docs" / "fmu.md"
+    assert read_block(doc, "fmu-versions") == versions_block()
+    text = doc.read_text()
+    outside = text.replace(read_block(doc, "fmu-versions"), "")
+    assert not re.search(r"libmujoco\.so\.\d|MuJoCo \d|mujoco-core \d|FMPy \d", outside)
+
+
+def test_the_docs_name_every_variable_of_reference_fmu():
+    from pathlib import Path
+
+    from pamsim.fmu_sources import ref_variables
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "fmu.md").read_text()
+    for v in ref_variables.VARIABLES:
+        assert f"`{v['name']}`" in text, v["name"]
+    for sid in SIDS:
+        assert f"`{sid}`" in text, sid

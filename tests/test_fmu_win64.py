@@ -30,7 +30,9 @@ pytestmark = [pytest.mark.win64, pytest.mark.fmu, pytest.mark.slow]
 
 #: Agreement of a win64 binary with the linux64 one on the reference input.
 TOL = 1e-9
-MODELS = ("DFISMC", "DSMC", "PAMRig")
+MODELS = ("DFISMC", "DSMC", "PAMRig", "Reference")
+#: Reference.fmu's run (it has no inputs): the gait, 4 s.
+_REFERENCE = {"outputs": ("r", "r_ahead"), "start": {"scenario": 4}, "steps": 800}
 
 
 def _wine() -> str | None:
@@ -58,6 +60,7 @@ def fmus(tmp_path_factory):
     from concurrent.futures import ThreadPoolExecutor
 
     from pamsim.fmi.build import build_fmu
+    from pamsim.fmi.ref_build import build_reference_fmu
     from pamsim.fmi.rig_build import build_rig_fmu
 
     out = tmp_path_factory.mktemp("win64-fmus")
@@ -68,6 +71,8 @@ def fmus(tmp_path_factory):
             for model, law in (("DFISMC", "dfismc"), ("DSMC", "dsmc")):
                 jobs[model, v] = pool.submit(build_fmu, out / f"fmi{v}", law, v, platforms=both)
             jobs["PAMRig", v] = pool.submit(build_rig_fmu, out / f"fmi{v}", v, platforms=both)
+            jobs["Reference", v] = pool.submit(build_reference_fmu, out / f"fmi{v}", v,
+                                               platforms=both)
         return {key: job.result() for key, job in jobs.items()}
 
 
@@ -108,15 +113,21 @@ def _plan(md, root: Path, platform: str, version: int, model: str) -> str:
                                    else f"{resources}/")
     lines = [f"binary {where}", f"token {md.guid}", f"resources {res}"]
     kinds = {"Real": "real", "Float64": "real", "Boolean": "bool", "Enumeration": "enum"}
-    for name, value in START_VALUES[model].items():
+    reference = model == "Reference"
+    for name, value in (_REFERENCE["start"] if reference else START_VALUES[model]).items():
         var = variables[name]
         lines.append(f"{kinds.get(var.type, 'int')} {var.valueReference} {float(value)!r}")
-    table = reference_inputs(model)
+    if reference:
+        table = np.zeros(_REFERENCE["steps"] + 1, dtype=[("time", float)])
+        table["time"] = np.arange(table.size) * 0.005
+    else:
+        table = reference_inputs(model)
     inputs = table.dtype.names[1:]
     lines.append(f"inputs {len(inputs)} " + " ".join(str(variables[n].valueReference)
                                                      for n in inputs))
-    lines.append(f"outputs {len(OUTPUTS[model])} " + " ".join(
-        str(variables[n].valueReference) for n in OUTPUTS[model]))
+    outputs = _REFERENCE["outputs"] if reference else OUTPUTS[model]
+    lines.append(f"outputs {len(outputs)} " + " ".join(
+        str(variables[n].valueReference) for n in outputs))
     h = float(table["time"][1] - table["time"][0])
     lines.append(f"steps {table.size - 1} {h!r}")
     lines += [" ".join(repr(float(row[n])) for n in inputs) for row in table[:-1]]
@@ -154,10 +165,17 @@ def test_the_win64_binary_gives_the_linux64_outputs(fmus, drivers, tmp_path, mod
         plan.write_text(_plan(md, root, platform, version, model))
         got[platform] = _run(drivers[platform, version], plan, tmp_path / f"{platform}.txt",
                              wine=platform == "win64")
-    want = reference_outputs(path, model)  # fmpy on the linux64 binary: the driver is right
     linux, win = got["linux64"], got["win64"]
-    assert linux.shape == win.shape == (want.size, len(OUTPUTS[model]))
-    assert np.array_equal(linux, np.column_stack([want[n] for n in OUTPUTS[model]]))
+    if model == "Reference":  # the gait, as pamsim.trajectories samples it
+        from pamsim.trajectories import scenario
+
+        r = scenario("gait-4s").samples(0.005, _REFERENCE["steps"] + 1, 23)
+        want = np.column_stack([r[:-23], r[23:]])
+    else:  # fmpy on the linux64 binary: the driver reads it as fmpy does
+        table = reference_outputs(path, model)
+        want = np.column_stack([table[n] for n in OUTPUTS[model]])
+    assert linux.shape == win.shape == want.shape
+    assert np.max(np.abs(linux - want)) <= 1e-12
     diff = float(np.max(np.abs(win - linux)))
     print(f"\n{model} FMI {version}: max |win64 - linux64| = {diff:.3g}")
     assert diff <= TOL
