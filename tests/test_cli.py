@@ -24,7 +24,8 @@ def test_every_command_module_registers():
     assert set(commands) == {"identify", "track", "reproduce", "fmu", "view", "rig", "bench",
                              "sweep", "plant", "tune", "robustness", "doctor"}
     assert len(COMMANDS) == 11
-    for cmd, subs in (("fmu", {"build", "impedance", "reference"}), ("rig", {"run", "calibrate"}),
+    fmu = {"build", "impedance", "reference", "system", "exchange", "versions"}
+    for cmd, subs in (("fmu", fmu), ("rig", {"run", "calibrate"}),
                       ("plant", {"fit"})):
         sub_parser = commands[cmd]
         assert set(sub_parser._subparsers._group_actions[0].choices) == subs  # noqa: SLF001

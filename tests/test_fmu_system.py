@@ -228,7 +228,7 @@ def test_the_versions_the_docs_name_are_those_of_the_build():
     from pathlib import Path
 
     from pamsim.docblocks import read_block
-    from pamsim.fmi.platforms import versions_block
+    from pamsim.fmi.system_build import versions_block
 
     doc = Path(__file__).resolve().parent.parent / "docs" / "fmu.md"
     assert read_block(doc, "fmu-versions") == versions_block()

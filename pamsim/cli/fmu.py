@@ -4,18 +4,23 @@ from __future__ import annotations
 
 import argparse
 import json
+import zipfile
 from pathlib import Path
 
 from ..checks import IMAGE_SUFFIXES, output_dir, output_file
+from ..docblocks import replace_block
 from ..errors import ConfigError
 from ..fmi.build import build_fmu
 from ..fmi.description import CONTROLLERS, FMI_VERSIONS
+from ..fmi.exchange import exchange_block, exchange_study
 from ..fmi.native import build_native
 from ..fmi.platforms import PLATFORMS, parse_platforms
 from ..fmi.ref_build import build_reference_fmu
 from ..fmi.reference import write_references
 from ..fmi.rig_build import build_rig_fmu
+from ..fmi.system_build import build_system, versions_block
 from ..studies.impedance import impedance_study, plot_impedance
+from ..trajectories import SCENARIOS
 from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
 
 __all__ = ["register", "run_build", "run_impedance", "run_reference", "run_system",
@@ -47,8 +52,6 @@ def _check_build_flags(args: argparse.Namespace) -> None:
 
 
 def _built(path: Path, version: int) -> str:
-    import zipfile
-
     with zipfile.ZipFile(path) as zf:
         folders = sorted({n.split("/")[1] for n in zf.namelist()
                           if n.startswith("binaries/") and n.count("/") >= 2})
@@ -77,8 +80,6 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_system(args: argparse.Namespace) -> int:
-    from ..fmi.system import build_system
-
     platforms = parse_platforms(args.platform) if args.platform is not None else None
     out = output_dir(args.out, "--out")
     for path in build_system(out, scenario_id=args.scenario, load_kg=args.load,
@@ -89,9 +90,6 @@ def run_system(args: argparse.Namespace) -> int:
 
 
 def run_exchange(args: argparse.Namespace) -> int:
-    from ..docblocks import replace_block
-    from ..fmi.exchange import exchange_block, exchange_study
-
     if args.write is not None:
         output_file(args.write, "--write", suffixes=(".md",))
     table = exchange_block(exchange_study(args.controller), args.controller)
@@ -102,9 +100,6 @@ def run_exchange(args: argparse.Namespace) -> int:
 
 
 def run_versions(args: argparse.Namespace) -> int:
-    from ..docblocks import replace_block
-    from ..fmi.platforms import versions_block
-
     if args.write is not None:
         output_file(args.write, "--write", suffixes=(".md",))
     table = versions_block()
@@ -183,8 +178,6 @@ def register(sub) -> None:
 
 
 def _register_system(fsub) -> None:
-    from ..trajectories import SCENARIOS
-
     sysp = fsub.add_parser("system", help="the paper's closed loop as PAMLoop.ssp and "
                            "PAMLoop.fmu", description="Build Reference.fmu, a controller FMU "
                            "and PAMRig.fmu and write them as one system: PAMLoop.ssp (SSP 1.0, "

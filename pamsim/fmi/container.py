@@ -29,7 +29,7 @@ CONTAINER_TYPES = {"Real": "Float64", "Float64": "Float64", "Integer": "Int32",
 
 
 def _variable(name: str, causality: str, kind: str, start=None, unit=None, description=None):
-    from fmpy.model_description import ModelVariable
+    from fmpy.model_description import ModelVariable  # heavy: kept off the import path
 
     var = ModelVariable(name=name, type=kind, causality=causality,
                         variability="fixed" if causality == "parameter" else "discrete",
@@ -61,10 +61,19 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
                     load_kg: float = 0.0, exchange: str = "gauss-seidel") -> Path:
     """``out_dir/PAMLoop.fmu`` of ``fmus`` (as :func:`pamsim.fmi.system.write_ssp`), its
     parameters starting at the set of ``scenario_id``, ``load_kg`` and ``exchange``."""
-    from fmpy import read_model_description
-    from fmpy.container_fmu.cli import create_container_fmu
-    from fmpy.container_fmu.config import Component, Configuration, Connection
-    from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, Unknown
+    from fmpy import read_model_description  # heavy: kept off the import path
+    from fmpy.container_fmu.cli import create_container_fmu  # heavy: kept off the import path
+    from fmpy.container_fmu.config import (  # heavy: kept off the import path
+        Component,
+        Configuration,
+        Connection,
+    )
+    from fmpy.model_description import (  # heavy: kept off the import path
+        CoSimulation,
+        DefaultExperiment,
+        ModelDescription,
+        Unknown,
+    )
 
     ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
     mds = {name: read_model_description(str(path)) for name, path in fmus.items()}
@@ -103,7 +112,7 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
         defaultExperiment=DefaultExperiment(startTime="0", stopTime="10", stepSize=repr(ts)),
         coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=ts),
         modelVariables=[time, *mappings])
-    from fmpy.model_description import BaseUnit, Unit
+    from fmpy.model_description import BaseUnit, Unit  # heavy: kept off the import path
 
     md.unitDefinitions = [Unit(name="deg", baseUnit=BaseUnit(rad=1, factor=DEG)),
                           Unit(name="MPa", baseUnit=BaseUnit(kg=1, m=-1, s=-2, factor=MPA))]

@@ -23,7 +23,10 @@ import numpy as np
 from controllers import PAPER_MODEL
 
 from ..errors import ConfigError
+from ..laws import make_controller
 from ..metrics import rmste
+from ..plant import Plant
+from ..plant.factory import DEFAULT_SEED
 from ..trajectories import SCENARIOS, scenario
 
 __all__ = ["EXCHANGES", "cosimulate", "Exchanged", "exchange_study", "exchange_block",
@@ -84,10 +87,6 @@ def cosimulate(controller, plant, reference, n_steps: int, exchange: str = "gaus
 
 
 def _run(law: str, sid: str, load_kg: float, exchange: str, model, cycles: int) -> float:
-    from ..laws import make_controller
-    from ..plant import Plant
-    from ..plant.factory import DEFAULT_SEED
-
     traj = scenario(sid)
     ctl = make_controller(law, model, period_s=traj.period_s)
     plant = Plant(load_kg=load_kg, seed=DEFAULT_SEED)  # the noise of pamsim track's runs

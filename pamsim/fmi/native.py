@@ -40,6 +40,7 @@ from ..plant.pam import ForceCoeffs
 from ..pressure import P_MAX_MPA
 from ..resources import fmu_source_dir
 from .build import CFLAGS, FMUBuildError, compile_jobs, find_compiler
+from .cache import cache_dir
 from .controller import controller_values
 from .description import loop_config_header, variable_table
 from .rig_build import mujoco_files
@@ -55,14 +56,6 @@ _SOURCES = ("pamctl.c", "pamrig.c", "pamloop.c")
 _HEADERS = ("pamctl.h", "pamrig.h", "pamloop.h")
 #: Return codes of pamloop_run (fmu/pamrig.h, fmu/pamloop.h).
 _EINPUT, _EPHYSICS = 2, 4
-
-
-def cache_dir() -> Path:
-    """Where built native code lives: $PAMSIM_CACHE_DIR, else $XDG_CACHE_HOME/pamsim."""
-    env = os.environ.get("PAMSIM_CACHE_DIR")
-    if env:
-        return Path(env)
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pamsim"
 
 
 def _generated() -> dict[str, str]:

@@ -21,15 +21,17 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError, PamsimError
+from .cache import cache_dir
 
 __all__ = ["PLATFORMS", "HOST", "FOLDERS", "EXTENSIONS", "MINGW", "FMUBuildError",
            "PlatformSkipped", "parse_platforms", "choose_platforms", "missing_tools",
-           "windows_mujoco", "WindowsMujoco", "windows_path", "versions_block"]
+           "windows_mujoco", "WindowsMujoco", "windows_path"]
 
 #: Platforms the binaries are built for.
 PLATFORMS = ("linux64", "win64")
@@ -98,8 +100,6 @@ def choose_platforms(requested=None, *, rig: bool = False) -> tuple[str, ...]:
                 try:
                     windows_mujoco()
                 except FMUBuildError as exc:
-                    import warnings
-
                     warnings.warn(f"no win64 binary of the rig: {exc}", PlatformSkipped,
                                   stacklevel=2)
                     continue
@@ -143,8 +143,6 @@ def _installed_version() -> str:
 
 
 def _cache_root(version: str) -> Path:
-    from .native import cache_dir
-
     return cache_dir() / "mujoco-win64" / version
 
 
@@ -240,21 +238,3 @@ def _delay_library(stage: Path) -> None:
     if proc.returncode != 0:
         raise FMUBuildError(f"{_MINGW_DLLTOOL} failed on mujoco.dll's exports: {proc.stderr}")
 
-
-def versions_block() -> str:
-    """The versions the FMUs are built with, as the markdown table of docs/fmu.md
-    (``pamsim fmu versions --write docs/fmu.md``)."""
-    import fmpy  # heavy: kept off the import path of pamsim
-
-    from .rig_build import mujoco_files
-
-    mj = mujoco_files()
-    rows = [("FMI", "2.0 and 3.0 Co-Simulation (`--fmi 2`, `--fmi 3`)"),
-            ("SSP", "1.0 (`PAMLoop.ssp`)"),
-            ("MuJoCo in PAMRig.fmu", f"{mj.version}: `{mj.library.name}` of the installed mujoco "
-                                     f"wheel (linux64), `mujoco.dll` of PyPI's mujoco-core "
-                                     f"{mj.version} wheel for win_amd64 (win64)"),
-            ("FMPy", f"{fmpy.__version__}: the FMI headers the binaries are compiled with, "
-                     f"the validator, the container of `PAMLoop.fmu`")]
-    return "\n".join(["| what | version |", "|------|---------|",
-                      *[f"| {a} | {b} |" for a, b in rows]])

@@ -28,12 +28,14 @@ from controllers import PAPER_MODEL
 from .. import __version__
 from ..errors import ConfigError
 from ..fmu_sources import ref_variables
+from ..laws import make_controller
+from ..plant.capacity import check_load
 from ..trajectories import SCENARIOS, scenario
 from .description import CONTROLLERS
 from .exchange import EXCHANGE_LOADS, EXCHANGES, remedy_model
 
 __all__ = ["SYSTEM", "CONNECTIONS", "OUTPUTS", "parameter_set", "set_name", "write_ssp",
-           "ssp_parameters", "system_loads", "build_system"]
+           "ssp_parameters", "system_loads", "check_system"]
 
 #: The system's name: PAMLoop.ssp, PAMLoop.fmu.
 SYSTEM = "PAMLoop"
@@ -67,8 +69,6 @@ def set_name(sid: str, load_kg: float, exchange: str) -> str:
 
 def parameter_set(ident: str, sid: str, load_kg: float, exchange: str) -> dict:
     """``"Component.variable" -> (SSV type, value)`` of one scenario, load and exchange."""
-    from ..laws import make_controller
-
     model = PAPER_MODEL if exchange == "gauss-seidel" else remedy_model()
     traj = scenario(sid)
     preview = make_controller(ident.lower(), model, period_s=traj.period_s).preview
@@ -165,13 +165,12 @@ def _ssd(mds: dict, ident: str, binding: str, parameters) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _check(sid: str, load_kg: float, law: str) -> None:
+def check_system(sid: str, load_kg: float, law: str) -> None:
+    """ConfigError unless the scenario, the load and the law are ones PAMLoop can have."""
     if sid not in SCENARIOS:
         raise ConfigError(f"unknown scenario {sid!r}; expected one of: {', '.join(SCENARIOS)}")
     if law not in CONTROLLERS:
         raise ConfigError(f"controller must be one of {', '.join(CONTROLLERS)}, got {law!r}")
-    from ..plant.capacity import check_load
-
     check_load(load_kg)
 
 
@@ -183,7 +182,7 @@ def write_ssp(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz", load_kg: 
     import fmpy  # heavy: kept off the import path of pamsim
 
     ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
-    _check(scenario_id, load_kg, ident.lower())
+    check_system(scenario_id, load_kg, ident.lower())
     if exchange not in EXCHANGES:
         raise ConfigError(f"exchange must be one of {EXCHANGES}, got {exchange!r}")
     mds = {name: fmpy.read_model_description(str(path)) for name, path in fmus.items()}
@@ -208,7 +207,7 @@ def ssp_parameters(ssp_path, md_by_component: dict | None = None):
     (which does not apply the SSD's bindings itself, and sets an Enumeration from an
     integer): an ``fmpy.ssp.ssd.ParameterSet`` with each enumeration item's name turned
     into its value."""
-    from fmpy.ssp.ssd import read_ssd
+    from fmpy.ssp.ssd import read_ssd  # heavy: kept off the import path of pamsim
 
     ssd = read_ssd(str(ssp_path))
     (binding,) = ssd.system.parameterBindings
@@ -219,29 +218,3 @@ def ssp_parameters(ssp_path, md_by_component: dict | None = None):
             p.value = str(items[p.value])
     return params
 
-
-def build_system(out_dir, *, scenario_id: str = "sine-0.5hz", load_kg: float = 0.0,
-                 controller: str = "dfismc", fmi_version: int = 2, platforms=None,
-                 log: list | None = None) -> tuple[Path, Path]:
-    """Build Reference.fmu, the controller's FMU and PAMRig.fmu and write
-    ``out_dir/PAMLoop.ssp`` (bound to the paper's model: a Gauss-Seidel master's set) and
-    ``out_dir/PAMLoop.fmu`` (FMPy's container, a Jacobi master: its parameters start at
-    the d + 1 set). Returns both paths."""
-    import tempfile
-
-    from .build import build_fmu
-    from .container import write_container
-    from .ref_build import build_reference_fmu
-    from .rig_build import build_rig_fmu
-
-    _check(scenario_id, load_kg, controller)
-    with tempfile.TemporaryDirectory(prefix="pamsim-system-") as tmp:
-        ident = controller.upper()
-        fmus = {"Reference": build_reference_fmu(tmp, fmi_version, platforms=platforms,
-                                                 log=log),
-                ident: build_fmu(tmp, controller, fmi_version, platforms=platforms, log=log),
-                "PAMRig": build_rig_fmu(tmp, fmi_version, platforms=platforms, log=log)}
-        kw = {"scenario_id": scenario_id, "load_kg": load_kg}
-        ssp = write_ssp(out_dir, fmus, **kw)
-        container = write_container(out_dir, fmus, exchange="jacobi", **kw)
-    return ssp, container
