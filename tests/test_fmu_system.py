@@ -205,6 +205,94 @@ def test_the_system_command_writes_both(tmp_path, built, capsys):
     assert "load must be a mass >= 0 kg" in capsys.readouterr().err
 
 
+# -- FMI 3 -------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def system3(tmp_path_factory, system, built, rig_built):
+    from pamsim.fmi.container import write_container
+    from pamsim.fmi.system import write_ssp
+
+    out = tmp_path_factory.mktemp("system3")
+    fmus = {"Reference": system["reference"][3], "DSMC": built["paths"]["dsmc", 3],
+            "PAMRig": rig_built["paths"][3]}
+    kw = {"scenario_id": "gait-2.5s", "load_kg": 0.0}
+    return {"fmus": fmus, "ssp": write_ssp(out, fmus, exchange="jacobi", **kw),
+            "container": write_container(out, fmus, exchange="jacobi", **kw)}
+
+
+def _jacobi_master(ssp, n: int) -> dict:
+    """A reader of the SSD and a Jacobi master for FMI 3 FMUs (FMPy's SSP runner takes
+    FMI 2 only): the bound set, the connections, the FMUs' initial outputs first."""
+    import fmpy
+    from fmpy.fmi3 import FMU3Slave
+    from fmpy.ssp.ssd import get_connections, read_ssd
+
+    from pamsim.fmi.system import ssp_parameters
+
+    ssd = read_ssd(str(ssp))
+    params = {p.name: p.value for p in ssp_parameters(ssp).parameters}
+    with zipfile.ZipFile(ssp) as zf:
+        comps = {}
+        for c in ssd.system.elements:
+            md = fmpy.read_model_description(zf.open(c.source))
+            folder = fmpy.extract(zf.open(c.source))
+            fmu = FMU3Slave(guid=md.guid, unzipDirectory=folder,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+            fmu.instantiate()
+            fmu.enterInitializationMode(startTime=0.0)
+            var = {v.name: v for v in md.modelVariables}
+            for name, value in params.items():
+                if name.startswith(c.name + "."):
+                    v = var[name.split(".", 1)[1]]
+                    setter = {"Float64": fmu.setFloat64, "Int32": fmu.setInt32}.get(v.type,
+                                                                                     fmu.setInt64)
+                    setter([v.valueReference], [float(value) if v.type == "Float64"
+                                                else int(value)])
+            fmu.exitInitializationMode()
+            comps[c.name] = (fmu, var)
+    links = [(a.parent.name, a.name, b.parent.name, b.name) for a, b in get_connections(ssd.system)]
+
+    def value(comp, name):
+        fmu, var = comps[comp]
+        return fmu.getFloat64([var[name].valueReference])[0]
+
+    out = {"y": [], "u": []}
+    for k in range(n):
+        values = [value(a, x) for a, x, _, _ in links]  # the exchange at t_k, then every step
+        for (_, _, b, x), v in zip(links, values, strict=True):
+            if b in comps:
+                fmu, var = comps[b]
+                fmu.setFloat64([var[x].valueReference], [v])
+        out["y"].append(value("PAMRig", "y"))
+        for fmu, _ in comps.values():
+            fmu.doStep(k * TS, TS)
+        out["u"].append(value("DSMC", "dP"))
+    for fmu, _ in comps.values():
+        fmu.terminate()
+        fmu.freeInstance()
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_fmi3_ssp_and_container_run_as_pamsims_loop_with_their_exchange(system3):
+    """FMI 3: the SSP through a Jacobi master that reads the SSD, and the container FMU,
+    each equal to pamsim's loop of the same FMUs with a Jacobi exchange (the d + 1 set)."""
+    from fmpy import simulate_fmu
+
+    from pamsim.fmi.controller import FMUController
+    from pamsim.fmi.plant import FMUPlant
+
+    traj = scenario("gait-2.5s")
+    got = _jacobi_master(system3["ssp"], 300)
+    box = simulate_fmu(str(system3["container"]), stop_time=299 * TS, output_interval=TS)
+    with (FMUController(system3["fmus"]["DSMC"], remedy_model(), period_s=2.5) as ctl,
+          FMUPlant(system3["fmus"]["PAMRig"]) as plant):
+        ref = cosimulate(ctl, plant, traj, 300, "jacobi")
+    assert np.array_equal(got["y"], ref.y) and np.array_equal(got["u"], ref.u)
+    assert np.array_equal(box["y"], ref.y)
+    assert np.ptp(ref.y) > 5.0
+
+
 # -- docs/fmu.md -------------------------------------------------------------------------------
 
 

@@ -41,7 +41,7 @@ def _variable(name: str, causality: str, kind: str, start=None, unit=None, descr
     return var
 
 
-def _fix_types(path: Path, fmi_version: int) -> None:
+def _fix_types(path: Path) -> None:
     """FMPy 0.3.32 writes FMI 2 type names (Real, Integer, Enumeration) into
     container.json, which its runner does not know: name them as it expects."""
     tmp = path.with_name(path.name + ".tmp")
@@ -57,6 +57,57 @@ def _fix_types(path: Path, fmi_version: int) -> None:
     tmp.replace(path)
 
 
+def _mappings(comps: dict, var: dict, ident: str, version: int, params: dict):
+    """The container's outputs and parameters, each mapped onto its nested variable."""
+    role = {"CTL": ident}
+    real = "Float64" if version == 3 else "Real"
+    integer = "Int32" if version == 3 else "Integer"
+    mappings, outputs = {}, []
+    for name, (comp, out, unit) in OUTPUTS.items():
+        comp = role.get(comp, comp)
+        v = _variable(name, "output", real, unit=unit, description=f"{comp}.{out}")
+        mappings[v] = [(comps[comp], var[comp][out])]
+        outputs.append(v)
+    items = [item.name for item in var["Reference"]["scenario"].declaredType.items]
+    for pname, (kind, value) in params.items():
+        comp, inner = pname.split(".", 1)
+        # an FMI 3 enumeration is set as an Int64
+        enum = "Int64" if version == 3 else integer
+        v = _variable(pname.replace(".", "_"), "parameter",
+                      real if kind == "Real" else enum if kind == "Enumeration" else integer,
+                      start=items.index(value) if kind == "Enumeration" else value,
+                      description=f"{pname} (start: {value})")
+        mappings[v] = [(comps[comp], var[comp][inner])]
+    return mappings, outputs
+
+
+def _description(version: int, ts: float, mappings: dict, outputs: list, token: str):
+    from fmpy.model_description import (  # heavy: kept off the import path
+        BaseUnit,
+        CoSimulation,
+        DefaultExperiment,
+        ModelDescription,
+        Unit,
+        Unknown,
+    )
+
+    time = _variable("time", "independent", "Float64" if version == 3 else "Real")
+    time.variability, time.initial = "continuous", None
+    md = ModelDescription(
+        fmiVersion=f"{version}.0", modelName=SYSTEM, instantiationToken=token,
+        description="The paper's closed loop (pamsim): Reference, controller and rig in FMPy's "
+                    "container", generationTool=f"pamsim {__version__} (pamsim fmu system)",
+        defaultExperiment=DefaultExperiment(startTime="0", stopTime="10", stepSize=repr(ts)),
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=ts),
+        modelVariables=[time, *mappings])
+    md.unitDefinitions = [Unit(name="deg", baseUnit=BaseUnit(rad=1, factor=DEG)),
+                          Unit(name="MPa", baseUnit=BaseUnit(kg=1, m=-1, s=-2, factor=MPA))]
+    for v in outputs:
+        md.outputs.append(Unknown(variable=v, dependencies=[], dependenciesKind=[]))
+        md.initialUnknowns.append(Unknown(variable=v))
+    return md
+
+
 def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
                     load_kg: float = 0.0, exchange: str = "gauss-seidel") -> Path:
     """``out_dir/PAMLoop.fmu`` of ``fmus`` (as :func:`pamsim.fmi.system.write_ssp`), its
@@ -67,12 +118,6 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
         Component,
         Configuration,
         Connection,
-    )
-    from fmpy.model_description import (  # heavy: kept off the import path
-        CoSimulation,
-        DefaultExperiment,
-        ModelDescription,
-        Unknown,
     )
 
     ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
@@ -85,43 +130,15 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
     connections = [Connection(comps[role.get(a, a)], [var[role.get(a, a)][out]],
                               comps[role.get(b, b)], [var[role.get(b, b)][inp]])
                    for a, out, b, inp in CONNECTIONS]
-    real = "Float64" if version == 3 else "Real"
-    integer = "Int32" if version == 3 else "Integer"
-    mappings, outputs = {}, []
-    for name, (comp, out, unit) in OUTPUTS.items():
-        v = _variable(name, "output", real, unit=unit,
-                      description=f"{role.get(comp, comp)}.{out}")
-        mappings[v] = [(comps[role.get(comp, comp)], var[role.get(comp, comp)][out])]
-        outputs.append(v)
-    for pname, (kind, value) in parameter_set(ident, scenario_id, load_kg, exchange).items():
-        comp, inner = pname.split(".", 1)
-        start = ([i for i, item in enumerate(var["Reference"]["scenario"].declaredType.items)
-                  if item.name == value][0] if kind == "Enumeration" else value)
-        v = _variable(pname.replace(".", "_"), "parameter",
-                      real if kind == "Real" else integer, start=start,
-                      description=f"{pname} (start: {value})")
-        mappings[v] = [(comps[comp], var[comp][inner])]
-    ts = float(var["PAMRig"]["ts"].start)
-    time = _variable("time", "independent", real)
-    time.variability, time.initial = "continuous", None
-    md = ModelDescription(
-        fmiVersion=f"{version}.0", modelName=SYSTEM,
-        instantiationToken="{" + str(uuid.uuid4()) + "}",
-        description="The paper's closed loop (pamsim): Reference, controller and rig in FMPy's "
-                    "container", generationTool=f"pamsim {__version__} (pamsim fmu system)",
-        defaultExperiment=DefaultExperiment(startTime="0", stopTime="10", stepSize=repr(ts)),
-        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=ts),
-        modelVariables=[time, *mappings])
-    from fmpy.model_description import BaseUnit, Unit  # heavy: kept off the import path
-
-    md.unitDefinitions = [Unit(name="deg", baseUnit=BaseUnit(rad=1, factor=DEG)),
-                          Unit(name="MPa", baseUnit=BaseUnit(kg=1, m=-1, s=-2, factor=MPA))]
-    for v in outputs:
-        md.outputs.append(Unknown(variable=v, dependencies=[], dependenciesKind=[]))
-        md.initialUnknowns.append(Unknown(variable=v))
+    params = parameter_set(ident, scenario_id, load_kg, exchange)
+    mappings, outputs = _mappings(comps, var, ident, version, params)
+    # the token follows the nested FMUs' and the start values
+    seed = json.dumps([[md.guid for md in mds.values()], params], sort_keys=True)
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "pamsim-pamloop:" + seed)) + "}"
+    md = _description(version, float(var["PAMRig"]["ts"].start), mappings, outputs, token)
     config = Configuration(parallelDoStep=False, modelDescription=md,
                            components=list(comps.values()), connections=connections,
-                           variableMappings={v: m for v, m in mappings.items()})
+                           variableMappings=mappings)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{SYSTEM}.fmu"
@@ -130,6 +147,6 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
         stage.mkdir()
         built = Path(tmp) / f"{SYSTEM}.fmu"
         create_container_fmu(config, stage, built)
-        _fix_types(built, version)
+        _fix_types(built)
         built.replace(target)
     return target
