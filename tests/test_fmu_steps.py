@@ -248,6 +248,11 @@ def test_initial_dependencies_are_what_the_fmu_does(built):
                "alpha": 0.5, "K_I": 0.05, "memory": 0.5, "u_min": -0.5, "u_max": 0.6,
                "P0": 0.3, "variant": 1, "reach": 0.5, "beta": 0.5, "predictor": 1,
                "period": 2.0, "learn": 0.8}
+    import fmpy
+
+    params = {v.name for v in fmpy.read_model_description(str(path)).modelVariables
+              if v.causality == "parameter"}
+    assert set(changed) == params  # a new parameter needs a value here and its dependencies
     for param, value in changed.items():
         now = _initial_outputs(path, {param: value})
         moved = {n for n in base if now[n] != base[n]}

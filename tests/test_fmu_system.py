@@ -194,15 +194,15 @@ def test_the_container_fmu_runs_as_pamsims_loop_with_its_exchange(system):
     assert np.max(np.abs(res["r"] - ref.ref)) <= 1e-12
 
 
-def test_the_system_command_writes_both(tmp_path, built, capsys):
-    """(``built`` only for its skip without a compiler.)"""
+def test_the_system_command_checks_its_input_first(tmp_path, capsys):
+    """Bad input: exit 2, one line, nothing built (the wheel smoke, .ci/wheel-smoke,
+    runs the command to the end and both files through FMPy)."""
     from pamsim.cli import main
 
-    assert main(["fmu", "system", "--out", str(tmp_path), "--scenario", "gait-2.5s",
-                 "--platform", "linux64"]) == 0
-    assert {p.name for p in tmp_path.iterdir()} == {"PAMLoop.ssp", "PAMLoop.fmu"}
     assert main(["fmu", "system", "--out", str(tmp_path), "--load", "-1"]) == 2
     assert "load must be a mass >= 0 kg" in capsys.readouterr().err
+    assert main(["fmu", "system", "--out", str(tmp_path), "--platform", "mac"]) == 2
+    assert list(tmp_path.iterdir()) == []
 
 
 # -- FMI 3 -------------------------------------------------------------------------------------
