@@ -14,17 +14,33 @@ Both present the same small interface to the sliding mode laws:
 ``y_before``
     the regulated output of the previous step re-evaluated with this step's
     estimate (what a difference of two regulated outputs must use so that a
-    change of the estimate does not read as motion; the DSMC surface needs it).
+    change of the estimate does not read as motion; the DSMC surface needs it);
+``guard``
+    the weight in [0, 1] of the first-cycle guard of the periodic observer
+    (:class:`~controllers.periodic.PeriodicObserver`); 0 for the two observers here.
+
+Both take ``estimate=False`` for a law without a disturbance observer: the paper's
+observer then leaves ``p_hat`` out of eq. 19, and the dead-time one becomes a plain
+Smith predictor (the delay-free model corrected by the raw output mismatch, no
+filter, no gain estimate, no ``p_hat``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._checks import in_range, positive
+from ._checks import ParameterError, in_range, positive
 from .model import SOPDTModel
 
 __all__ = ["PaperObserver", "DelayObserver", "DEFAULT_BETA"]
+
+
+def _flag(name: str, value) -> bool:
+    """``value`` if it is a bool (numpy's too); ParameterError otherwise."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
 
 #: Pole of the low-pass on the disturbance offset: beta = 0.9, the value that held
 #: up in a numerical study on the Table 2 model (docs/derivation.md, section 4).
@@ -40,9 +56,11 @@ class PaperObserver:
     """
 
     horizon = 0
+    guard = 0.0
 
-    def __init__(self, model: SOPDTModel) -> None:
+    def __init__(self, model: SOPDTModel, estimate: bool = True) -> None:
         self.model = model
+        self.estimate = _flag("estimate", estimate)
         self.reset()
 
     def reset(self) -> None:
@@ -64,7 +82,7 @@ class PaperObserver:
         self.y_before = yk1  # measured: no estimate in it
         p_km1 = yk + m.a1 * yk1 + m.a2 * yk2 - m.b1 * self._u[0] - m.b2 * self._u[1]
         self._p = [p_km1, self._p[0]]
-        self.p_hat = 2.0 * self._p[0] - self._p[1]
+        self.p_hat = 2.0 * self._p[0] - self._p[1] if self.estimate else 0.0
         # eq. 19 without p_tilde: y_{k+1} = -a1 y_k - a2 y_{k-1} + b1 u_k + b2 u_{k-1} + p_hat
         a = -m.a1 * yk - m.a2 * yk1 + m.b2 * self._u[0] + self.p_hat
         return yk, a, m.b1
@@ -104,11 +122,19 @@ class DelayObserver:
     theta_bounds : (float, float)
         Limits on theta: the plant's input gain is trusted within
         ``(1 + lo, 1 + hi)`` times the model's.
+    p_max : float
+        Bound on the RLS covariance.
+    estimate : bool
+        False: no disturbance estimate. The output ``d`` samples ahead is then the
+        Smith prediction ``ym_k + (y_k - ym_{k-d})`` (theta 0, the mismatch unfiltered)
+        and ``p_hat`` is 0.
     """
+
+    guard = 0.0
 
     def __init__(self, model: SOPDTModel, beta: float = DEFAULT_BETA, predictor: str = "gain",
                  forgetting: float = 0.999, theta_bounds: tuple[float, float] = (-0.5, 1.0),
-                 p_max: float = 1.0) -> None:
+                 p_max: float = 1.0, estimate: bool = True) -> None:
         if predictor not in ("gain", "hold"):
             raise ValueError(f"predictor must be 'gain' or 'hold', got {predictor!r}")
         self.model = model
@@ -123,6 +149,7 @@ class DelayObserver:
             raise ValueError(f"theta_bounds must satisfy -1 < lo <= 0 <= hi, got {theta_bounds!r}")
         self.theta_bounds = (float(lo), float(hi))
         self.p_max = positive("p_max", p_max)
+        self.estimate = _flag("estimate", estimate)
         self._hist = np.zeros(model.d + 1)  # ym_{k-d} .. ym_k as a ring
         self.reset()
 
@@ -146,6 +173,8 @@ class DelayObserver:
             self._y0 = y  # the model is linear about the starting angle
         ym_d = self._hist[self._pos] + self._y0
         delta = y - ym_d
+        if not self.estimate:
+            return self._smith(delta)
         if self.predictor == "gain":
             self._rls(ym_d - self._y0, delta)
         self.offset = self.beta * self.offset + (1.0 - self.beta) * (
@@ -157,6 +186,16 @@ class DelayObserver:
         free = -m.a1 * self._ym - m.a2 * self._ym1
         a = g * free + self.offset + self._y0
         return y_now, a, g * m.b_sum
+
+    def _smith(self, delta: float) -> tuple[float, float, float]:
+        # the Smith predictor: the mismatch as measured, held over the dead time
+        m = self.model
+        self.offset = delta
+        y_now = self._ym + delta + self._y0
+        self.y_before = self._ym1 + delta + self._y0
+        self.p_hat = 0.0
+        free = -m.a1 * self._ym - m.a2 * self._ym1
+        return y_now, free + delta + self._y0, m.b_sum
 
     def _rls(self, x: float, target: float) -> None:
         # two parameters (theta, c) on regressor (x, 1), forgetting lambda

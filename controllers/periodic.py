@@ -1,11 +1,13 @@
 """The dead-time observer with a memory of the disturbance over the reference's period.
 
-:class:`PeriodicObserver` is :class:`~controllers.observer.DelayObserver` with two
+:class:`PeriodicObserver` is :class:`~controllers.observer.DelayObserver` with three
 changes: the offset of the disturbance goes through two slow first-order low-passes
-instead of one fast one, and the part of the disturbance that repeats with the
-reference is learnt, cycle after cycle, into a memory of one period and read back
-``d`` samples ahead. The periodic part of the disturbance is therefore carried
-across the dead time instead of being held over it (docs/derivation.md, section 5).
+instead of one fast one; the part of the disturbance that repeats with the reference
+is learnt, cycle after cycle, into a memory of one period and read back ``d``
+samples ahead, so that the periodic part of the disturbance is carried across the
+dead time instead of being held over it; and while the memory is still empty (the
+first cycle, faded out over the second) the delay law's fast offset stands in for
+it (docs/derivation.md, section 5).
 """
 
 from __future__ import annotations
@@ -16,20 +18,29 @@ import numpy as np
 
 from ._checks import ParameterError, finite, in_range
 from .model import SOPDTModel
-from .observer import DelayObserver
+from .observer import DEFAULT_BETA, DelayObserver
 
-__all__ = ["PeriodicObserver", "bspline_weights", "DEFAULT_BETA_PERIODIC", "DEFAULT_LEARN",
-           "DEFAULT_LEAK", "CELL_SAMPLES", "MAX_CELLS", "MAX_PERIOD_SAMPLES", "Q_SIDE"]
+__all__ = ["PeriodicObserver", "bspline_weights", "guard_weight", "DEFAULT_BETA_PERIODIC",
+           "DEFAULT_LEARN", "DEFAULT_LEAK", "GUARD_BETA", "CELL_SAMPLES", "MAX_CELLS",
+           "MAX_PERIOD_SAMPLES", "Q_SIDE"]
 
 #: Pole of each of the two cascaded low-passes on the disturbance offset. Slow on
 #: purpose (about 1 s of lag): the memory carries what repeats, so the offset is left
 #: with the slow rest, and a fast offset loop rings at the loaded plant's large-signal
 #: resonance (docs/derivation.md, section 5, measured per scenario).
 DEFAULT_BETA_PERIODIC = 0.99
-#: Share of a cell's mean innovation added to the cell per cycle (docs/derivation.md).
-DEFAULT_LEARN = 0.5
+#: Share of a cell's mean innovation added to the cell per cycle. On the design model
+#: the memory's error shrinks by |1 - learn| per cycle; with the plant's response R
+#: times the model's it is |1 - learn R|, and 0.7 keeps that at 0.3-0.67 over the
+#: ratios measured open loop on the rig model (docs/derivation.md, section 5.3).
+DEFAULT_LEARN = 0.7
 #: Share of a cell forgotten at each rewrite: what the learning cannot follow decays.
-DEFAULT_LEAK = 0.05
+#: A periodic disturbance keeps a residue of about leak / (leak + learn) of itself
+#: (2.8 %), the price of forgetting what does not repeat.
+DEFAULT_LEAK = 0.02
+#: Pole of the fast offset that stands in for the memory while it is empty: the delay
+#: law's (controllers.observer.DEFAULT_BETA).
+GUARD_BETA = DEFAULT_BETA
 #: Target samples per memory cell (80 ms at 5 ms): the memory holds a few Hz of content,
 #: read through a cubic B-spline so that the equivalent control, which inverts a
 #: second-order model, sees no kinks.
@@ -41,6 +52,15 @@ MAX_CELLS = 256
 MAX_PERIOD_SAMPLES = 20000.0
 #: Weight of each neighbour in the smoothing of a cell at its rewrite (1/4, 1/2, 1/4).
 Q_SIDE = 0.25
+
+
+def guard_weight(k: int, period: float | None) -> float:
+    """Weight of the first-cycle guard at sample ``k``: 1 over the first period, falling
+    linearly to 0 over the second, 0 from then on (and always without a period)."""
+    if period is None:
+        return 0.0
+    x = float(k) / period
+    return 1.0 if x < 1.0 else max(0.0, 2.0 - x)
 
 
 def bspline_weights(t: float) -> tuple[float, float, float, float]:
@@ -70,6 +90,12 @@ class PeriodicObserver(DelayObserver):
     cascaded low-passes with pole ``beta``. The output ``d`` samples ahead is predicted
     as ``(1 + theta) ym_k + o_k + M(k + d)``: the memory is read where it will be
     needed.
+
+    While the memory is empty its part is carried by a guard: a fast offset ``f``, one
+    pole at :data:`GUARD_BETA` on the same innovation (the delay law's offset), enters
+    the prediction with weight ``w`` (:func:`guard_weight`: 1 over the first period,
+    fading to 0 over the second) and the slow offset with ``1 - w``; the law blends its
+    reaching factor the same way (``guard``).
 
     The memory holds ``C = round(P / cell_samples)`` cells (at most
     :data:`MAX_CELLS`) of width ``w = P / C``, read through a uniform cubic B-spline
@@ -133,6 +159,8 @@ class PeriodicObserver(DelayObserver):
         self._acc = 0.0  # sum of the innovation over the cell being swept
         self._nacc = 0
         self._cell = -1  # the cell being swept
+        self._fast = 0.0  # the guard's fast offset
+        self.guard = guard_weight(0, self.period)
 
     def _phase(self, j: int) -> float:
         ph = math.fmod(float(j), self.period)
@@ -180,9 +208,11 @@ class PeriodicObserver(DelayObserver):
         b = self.beta
         self._o1 = b * self._o1 + (1.0 - b) * innovation
         self.offset = b * self.offset + (1.0 - b) * self._o1
+        self._fast = GUARD_BETA * self._fast + (1.0 - GUARD_BETA) * innovation
         self._learn(k, innovation)
+        w = self.guard = guard_weight(k, self.period)
         g = 1.0 + self.theta
-        base = self.offset + self._y0
+        base = (w * self._fast + (1.0 - w) * self.offset) + self._y0
         y_now = g * self._ym + base + self.memory(k + d)
         self.y_before = g * self._ym1 + base + self.memory(k + d - 1)
         self.p_hat = y_now - (self._ym + self._y0)

@@ -21,7 +21,13 @@ across the dead time with :class:`~controllers.observer.DelayObserver`.
 :class:`~controllers.periodic.PeriodicObserver`: a slow two-pole filter on the
 disturbance offset and, given the reference's period ``period_s``, a memory of the
 disturbance over one period that carries its periodic part across the dead time;
-its reaching factor is 0.97.
+its reaching factor is 0.97, and while the memory is empty (the first cycle, faded
+out over the second) the law runs with the delay law's fast offset and 0.9.
+
+``disturbance_observer=False`` (delay and paper variants) takes the disturbance
+estimate out: the delay law then regulates the plain Smith prediction of the
+output and the paper's law eq. 19 without ``p_hat``, so that the law is the
+conventional one of the paper's comparison (docs/derivation.md, section 6).
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from dataclasses import dataclass
 from ._checks import MeasurementError, ParameterError, finite, in_range, positive
 from .foi import FractionalIntegral
 from .model import PAPER_MODEL, SOPDTModel
-from .observer import DEFAULT_BETA, DelayObserver, PaperObserver
+from .observer import DEFAULT_BETA, DelayObserver, PaperObserver, _flag
 from .periodic import DEFAULT_BETA_PERIODIC, DEFAULT_LEARN, PeriodicObserver
 
 __all__ = ["DFISMC", "DSMC", "StepInfo", "VARIANTS", "DEFAULT_VARIANT", "TABLE3",
@@ -88,7 +94,7 @@ class _SlidingMode:
 
     def __init__(self, model: SOPDTModel, *, u_min: float, u_max: float, variant: str,
                  reach: float | None, beta: float | None, predictor: str,
-                 period_s: float | None, learn: float) -> None:
+                 period_s: float | None, learn: float, disturbance_observer: bool) -> None:
         if not isinstance(model, SOPDTModel):
             raise ParameterError(f"model must be an SOPDTModel, got {type(model).__name__}")
         if variant not in VARIANTS:
@@ -105,10 +111,16 @@ class _SlidingMode:
             raise ParameterError(f"reach must be < 1, got {reach!r}")
         self.period_s = None if period_s is None else positive("period_s", period_s)
         beta = _BETA[variant] if beta is None else beta
+        self.disturbance_observer = _flag("disturbance_observer", disturbance_observer)
         if variant == "paper":
-            self.observer = PaperObserver(model)
+            self.observer = PaperObserver(model, estimate=self.disturbance_observer)
         elif variant == "delay":
-            self.observer = DelayObserver(model, beta=beta, predictor=predictor)
+            self.observer = DelayObserver(model, beta=beta, predictor=predictor,
+                                          estimate=self.disturbance_observer)
+        elif not self.disturbance_observer:
+            raise ParameterError("disturbance_observer=False needs variant 'delay' or "
+                                 "'paper': the repetitive variant's memory is its "
+                                 "disturbance observer")
         else:
             n = None if period_s is None else self.period_s / model.ts
             self.observer = PeriodicObserver(model, beta=beta, predictor=predictor,
@@ -118,6 +130,7 @@ class _SlidingMode:
         self._r_prev: float | None = None
         self._r_before: float | None = None
         self._u = 0.0
+        self._rho = self.reach
 
     # -- surface hooks --------------------------------------------------------------
     def _surface(self, e: float, e_before: float | None) -> float:
@@ -174,6 +187,8 @@ class _SlidingMode:
             raise MeasurementError(f"reference must be finite, got {ref_ahead_deg!r}")
         r_now = r_next if self._r_prev is None else self._r_prev
         y_now, a, b = self.observer.measure(y)
+        w = self.observer.guard  # the first-cycle guard: the delay law's reaching factor
+        self._rho = w * DEFAULT_REACH + (1.0 - w) * self.reach
         e = r_now - y_now
         e_before = (None if self._r_before is None
                     else self._r_before - self.observer.y_before)
@@ -228,6 +243,9 @@ class DFISMC(_SlidingMode):
         memory on. :func:`pamsim.track` passes the scenario's.
     learn : float
         Learning gain of the memory per cycle, in [0, 1] (repetitive variant).
+    disturbance_observer : bool
+        False (delay and paper variants): no disturbance estimate; the delay variant
+        regulates the Smith prediction ``ym_k + (y_k - ym_{k-d})``.
 
     Examples
     --------
@@ -245,14 +263,16 @@ class DFISMC(_SlidingMode):
                  u_min: float = DEFAULT_LIMITS_MPA[0], u_max: float = DEFAULT_LIMITS_MPA[1],
                  variant: str = DEFAULT_VARIANT, reach: float | None = None,
                  beta: float | None = None, predictor: str = "gain",
-                 period_s: float | None = None, learn: float = DEFAULT_LEARN) -> None:
+                 period_s: float | None = None, learn: float = DEFAULT_LEARN,
+                 disturbance_observer: bool = True) -> None:
         self.alpha = in_range("alpha", alpha, 0.0, 1.0, lo_open=True)
         self.k_i = finite("k_i", k_i)
         if self.k_i < 0.0:
             raise ParameterError(f"k_i must be >= 0, got {k_i!r}")
         self.memory_s = positive("memory_s", memory_s)
         super().__init__(model, u_min=u_min, u_max=u_max, variant=variant, reach=reach,
-                         beta=beta, predictor=predictor, period_s=period_s, learn=learn)
+                         beta=beta, predictor=predictor, period_s=period_s, learn=learn,
+                         disturbance_observer=disturbance_observer)
         self.foi = FractionalIntegral(self.alpha, self.ts, self.memory_s)
 
     def _reset_surface(self) -> None:
@@ -264,7 +284,7 @@ class DFISMC(_SlidingMode):
     def _next_error(self, s: float) -> float:
         # S_{k+1} = e_{k+1} + K_I (c0 + c1 e_{k+1}) = rho S_k   (eq. 10 with eq. 8)
         c0, c1 = self.foi.next_affine()
-        return (self.reach * s - self.k_i * c0) / (1.0 + self.k_i * c1)
+        return (self._rho * s - self.k_i * c0) / (1.0 + self.k_i * c1)
 
 
 class DSMC(_SlidingMode):
@@ -285,6 +305,9 @@ class DSMC(_SlidingMode):
 
     Model, observer, dead-time handling, reaching factor and limits are those of
     :class:`DFISMC`, so a comparison isolates the surface and the switching term.
+    ``DSMC(variant="delay", disturbance_observer=False)`` is the conventional DSMC of
+    the paper's comparison: the same surface and switching term on the Smith
+    prediction, with no disturbance estimate (docs/derivation.md, section 6).
 
     Examples
     --------
@@ -298,7 +321,7 @@ class DSMC(_SlidingMode):
                  u_max: float = DEFAULT_LIMITS_MPA[1], variant: str = DEFAULT_VARIANT,
                  reach: float | None = None, beta: float | None = None,
                  predictor: str = "gain", period_s: float | None = None,
-                 learn: float = DEFAULT_LEARN) -> None:
+                 learn: float = DEFAULT_LEARN, disturbance_observer: bool = True) -> None:
         self.lam = finite("lam", lam)
         if self.lam <= -1.0:
             raise ParameterError(f"lam must be > -1, got {lam!r}")
@@ -307,7 +330,8 @@ class DSMC(_SlidingMode):
             raise ParameterError(f"k_sw must be >= 0, got {k_sw!r}")
         self._e: float = 0.0
         super().__init__(model, u_min=u_min, u_max=u_max, variant=variant, reach=reach,
-                         beta=beta, predictor=predictor, period_s=period_s, learn=learn)
+                         beta=beta, predictor=predictor, period_s=period_s, learn=learn,
+                         disturbance_observer=disturbance_observer)
 
     def _reset_surface(self) -> None:
         self._e = 0.0
@@ -321,7 +345,7 @@ class DSMC(_SlidingMode):
     def _next_error(self, s: float) -> float:
         # S_{k+1} = (1 + lam) e_{k+1} - e_k = rho S_k - K_sw sign(S_k)
         sign = math.copysign(1.0, s) if s != 0.0 else 0.0
-        return (self.reach * s - self.k_sw * sign + self._e) / (1.0 + self.lam)
+        return (self._rho * s - self.k_sw * sign + self._e) / (1.0 + self.lam)
 
 
 #: The paper's two laws by name: the columns of its Tables 3-5 and the FMUs of ``fmu/``

@@ -133,6 +133,17 @@ int pamctl_check(const pamctl_params *p, char *msg, size_t len)
         && p->predictor != PAMCTL_PREDICTOR_HOLD) {
         return fail(msg, len, "predictor", (double)p->predictor, "0 (gain) or 1 (hold)");
     }
+    if (p->disturbance_observer != 0 && p->disturbance_observer != 1) {
+        return fail(msg, len, "disturbance_observer", (double)p->disturbance_observer,
+                    "0 (off) or 1 (on)");
+    }
+    if (p->variant == PAMCTL_VARIANT_REPETITIVE && !p->disturbance_observer) {
+        if (msg != NULL && len > 0) {
+            snprintf(msg, len, "disturbance_observer=false needs variant delay or paper: the "
+                     "repetitive variant's memory is its disturbance observer");
+        }
+        return PAMCTL_EPARAM;
+    }
     if (p->variant == PAMCTL_VARIANT_REPETITIVE) {
         int rc = check_memory(p, msg, len);
         if (rc != PAMCTL_OK) return rc;
@@ -306,10 +317,13 @@ void pamctl_reset(pamctl *c)
     c->acc = 0.0;
     c->nacc = 0;
     c->cell = -1;
+    c->fast = 0.0;
+    c->guard = c->cells > 0 ? 1.0 : 0.0;  /* guard_weight(0, period) */
     /* _SlidingMode.reset */
     c->has_r_prev = 0;
     c->r_prev = 0.0;
     c->u = 0.0;
+    c->rho = c->reach;
 }
 
 /* ------------------------------------------------- fractional integral -- */
@@ -364,7 +378,7 @@ static void paper_measure(pamctl *c, double y, double *y_now, double *a, double 
     p_km1 = yk + m->a1 * yk1 + m->a2 * yk2 - m->b1 * c->pu[0] - m->b2 * c->pu[1];
     c->pp[1] = c->pp[0];
     c->pp[0] = p_km1;
-    c->p_hat = 2.0 * c->pp[0] - c->pp[1];
+    c->p_hat = m->disturbance_observer ? 2.0 * c->pp[0] - c->pp[1] : 0.0;
     *a = -m->a1 * yk - m->a2 * yk1 + m->b2 * c->pu[0] + c->p_hat;
     *y_now = yk;
     c->y_before = yk1;  /* measured: no estimate in it */
@@ -423,6 +437,17 @@ static void delay_measure(pamctl *c, double y, double *y_now, double *a, double 
     }
     ym_d = c->hist[c->hpos] + c->y0;
     delta = y - ym_d;
+    if (!m->disturbance_observer) {
+        /* DelayObserver._smith: the mismatch as measured, held over the dead time */
+        c->offset = delta;
+        *y_now = c->ym + delta + c->y0;
+        c->y_before = c->ym1 + delta + c->y0;
+        c->p_hat = 0.0;
+        free_resp = -m->a1 * c->ym - m->a2 * c->ym1;
+        *a = free_resp + delta + c->y0;
+        *b = m->b1 + m->b2;
+        return;
+    }
     if (m->predictor == PAMCTL_PREDICTOR_GAIN) {
         delay_rls(c, ym_d - c->y0, delta);
     }
@@ -507,12 +532,27 @@ static void periodic_learn(pamctl *c, long long k, double innovation)
     c->nacc += 1;
 }
 
+/* controllers.periodic.guard_weight: 1 over the first period, fading to 0 over the
+ * second, 0 without a memory */
+static double periodic_guard(const pamctl *c, long long k)
+{
+    double x;
+    if (c->cells == 0) {
+        return 0.0;
+    }
+    x = (double)k / c->period;
+    if (x < 1.0) {
+        return 1.0;
+    }
+    return 0.0 >= 2.0 - x ? 0.0 : 2.0 - x;  /* max(0.0, 2.0 - x) */
+}
+
 /* PeriodicObserver.measure */
 static void periodic_measure(pamctl *c, double y, double *y_now, double *a, double *b)
 {
     const pamctl_params *m = &c->p;
     const long long k = c->k, d = m->d;
-    double ym_d, delta, innovation, g, base, free_resp;
+    double ym_d, delta, innovation, g, base, free_resp, w;
     if (!c->has_y0) {
         c->y0 = y;  /* the model is linear about the starting angle */
         c->has_y0 = 1;
@@ -525,9 +565,11 @@ static void periodic_measure(pamctl *c, double y, double *y_now, double *a, doub
     innovation = delta - c->theta * (ym_d - c->y0);
     c->o1 = c->beta * c->o1 + (1.0 - c->beta) * innovation;
     c->offset = c->beta * c->offset + (1.0 - c->beta) * c->o1;
+    c->fast = c->p.default_beta * c->fast + (1.0 - c->p.default_beta) * innovation;
     periodic_learn(c, k, innovation);
+    w = c->guard = periodic_guard(c, k);
     g = 1.0 + c->theta;
-    base = c->offset + c->y0;
+    base = (w * c->fast + (1.0 - w) * c->offset) + c->y0;
     *y_now = g * c->ym + base + periodic_memory(c, k + d);
     c->y_before = g * c->ym1 + base + periodic_memory(c, k + d - 1);
     c->p_hat = *y_now - (c->ym + c->y0);
@@ -586,12 +628,14 @@ int pamctl_step(pamctl *c, double y, double r_next, pamctl_out *out)
     } else {
         periodic_measure(c, y, &y_now, &a, &b);
     }
+    /* the first-cycle guard blends in the delay law's reaching factor */
+    c->rho = c->guard * c->p.default_reach + (1.0 - c->guard) * c->reach;
     e = r_now - y_now;
     if (c->p.law == PAMCTL_LAW_DFISMC) {
         double c0, c1;
         s = e + c->p.k_i * foi_update(c, e);                        /* DFISMC._surface */
         foi_next_affine(c, &c0, &c1);                              /* DFISMC._next_error */
-        e_next = (c->reach * s - c->p.k_i * c0) / (1.0 + c->p.k_i * c1);
+        e_next = (c->rho * s - c->p.k_i * c0) / (1.0 + c->p.k_i * c1);
     } else {
         /* DSMC._surface: e_before = r_before - observer.y_before */
         double e_before = c->has_r_before ? c->r_before - c->y_before : e;
@@ -599,7 +643,7 @@ int pamctl_step(pamctl *c, double y, double r_next, pamctl_out *out)
         c->e = e;
         s = (e - e_before) + c->p.lam * e;
         sign = s != 0.0 ? copysign(1.0, s) : 0.0;                  /* DSMC._next_error */
-        e_next = (c->reach * s - c->p.k_sw * sign + c->e) / (1.0 + c->p.lam);
+        e_next = (c->rho * s - c->p.k_sw * sign + c->e) / (1.0 + c->p.lam);
     }
     u_raw = (r_next - e_next - a) / b;
     if (!isfinite(u_raw) || !isfinite(s) || !isfinite(c->p_hat)) {

@@ -70,6 +70,9 @@ typedef struct {
     /* repetitive variant: the disturbance memory */
     double period_s;       /* period of the reference [s]; 0: no memory */
     double learn;          /* learning gain per cycle, [0, 1] */
+    /* 0: no disturbance estimate (delay, paper): the Smith prediction / eq. 19 without
+     * p_hat (controllers.smc disturbance_observer) */
+    int disturbance_observer;
     /* DelayObserver options without a controller keyword */
     double forgetting;     /* RLS forgetting factor, (0, 1] */
     double theta_lo, theta_hi;  /* bounds on theta */
@@ -141,6 +144,9 @@ typedef struct {
     double acc;             /* innovation summed over the cell being swept */
     long nacc;
     long cell;              /* the cell being swept, -1 before the first */
+    double fast;            /* the first-cycle guard's fast offset */
+    double guard;           /* its weight (controllers.periodic.guard_weight); 0 otherwise */
+    double rho;             /* reaching factor of this step: guard blends the delay law's */
     /* sliding mode */
     int has_r_prev;
     double r_prev;

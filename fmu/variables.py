@@ -10,8 +10,9 @@ Each entry of :data:`VARIABLES` has
 
 ``name``         FMI variable name;
 ``vr``           value reference (the same in both FMUs and both FMI versions);
-``type``         ``real``, ``int`` (FMI 2 Integer / FMI 3 Int32) or an enumeration
-                 type name from :data:`ENUMERATIONS` (FMI 2 Enumeration / FMI 3 Int64);
+``type``         ``real``, ``int`` (FMI 2 Integer / FMI 3 Int32), ``bool`` (FMI 2 and 3
+                 Boolean) or an enumeration type name from :data:`ENUMERATIONS` (FMI 2
+                 Enumeration / FMI 3 Int64);
 ``causality``    ``independent``, ``parameter``, ``calculatedParameter``, ``input``,
                  ``output``;
 ``variability``  FMI variability;
@@ -143,6 +144,11 @@ VARIABLES = [
     _v("learn", 28, "real", "parameter", "fixed", _DFISMC["learn"].default, None, "learn",
        _BOTH, "Learning gain of the disturbance memory per cycle (repetitive variant), "
        "in [0, 1]"),
+    _v("disturbance_observer", 29, "bool", "parameter", "fixed",
+       _DFISMC["disturbance_observer"].default, None, "disturbance_observer", _BOTH,
+       "The disturbance estimate on (default) or off (delay and paper variants): off, the "
+       "delay variant regulates the Smith prediction of the output, the paper's eq. 19 "
+       "drops p_hat"),
     _v("preview", 30, "int", "calculatedParameter", "fixed", None, None, None, _BOTH,
        "Samples the input r_ahead must lead the measurement: d + 1 (repetitive, delay), "
        "1 (paper)"),

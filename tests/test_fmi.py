@@ -106,6 +106,8 @@ class Raw:
                 (self.fmu.setReal if self.version == 2 else self.fmu.setFloat64)(ref, [value])
             elif t == "Enumeration":
                 (self.fmu.setInteger if self.version == 2 else self.fmu.setInt64)(ref, [value])
+            elif t == "Boolean":
+                self.fmu.setBoolean(ref, [value])
             else:
                 (self.fmu.setInteger if self.version == 2 else self.fmu.setInt32)(ref, [value])
 
@@ -248,7 +250,9 @@ def test_model_description_follows_the_table(built, version):
         for v in want:
             assert got[v["name"]].valueReference == v["vr"]
             assert got[v["name"]].causality == v["causality"]
-            if v["start"] is not None:
+            if v["type"] == "bool":
+                assert got[v["name"]].start == ("true" if v["start"] else "false")
+            elif v["start"] is not None:
                 assert float(got[v["name"]].start) == pytest.approx(v["start"], abs=0)
         assert float(md.defaultExperiment.stepSize) == PAPER_MODEL.ts
         assert md.coSimulation.canHandleVariableCommunicationStepSize is False
@@ -287,6 +291,8 @@ def _compare(rec_py, rec_fmu):
     ("dsmc", {"variant": "delay", "beta": 0.8}),
     ("dfismc", {"variant": "paper"}),
     ("dsmc", {"variant": "paper", "lam": 0.2}),
+    ("dsmc", {"variant": "delay", "disturbance_observer": False}),  # the paper's DSMC column
+    ("dfismc", {"variant": "paper", "disturbance_observer": False}),
     ("dfismc", {"variant": "delay", "alpha": 0.5, "k_i": 0.05, "memory_s": 0.5,
                 "predictor": "hold", "reach": 0.5}),
 ])
@@ -404,6 +410,7 @@ INVALID = [
     ("dfismc", {"learn": 1.5}, "learn"),
     ("dsmc", {"learn": -0.1}, "learn"),
     ("dsmc", {"beta": 1.0}, "beta"),
+    ("dfismc", {"disturbance_observer": False}, "repetitive variant's memory"),
 ]
 
 
@@ -419,7 +426,8 @@ def test_invalid_parameter_is_an_error_with_a_message(built, controller, version
         assert status == 3  # fmi2Error / fmi3Error
         assert any(word in m for m in raw.messages), raw.messages
         # still alive: fix the value and go on
-        starts = {v.name: float(v.start) for v in raw.md.modelVariables if v.start is not None}
+        starts = {v.name: v.start == "true" if v.type == "Boolean" else float(v.start)
+                  for v in raw.md.modelVariables if v.start is not None}
         raw.set(**{name: starts[name] for name in values})
         raw.fmu.exitInitializationMode()
         raw.set(y=0.0, r_ahead=1.0)

@@ -7,13 +7,17 @@ import numpy as np
 import pytest
 
 from controllers import DFISMC, DSMC, PAPER_MODEL, ParameterError, PeriodicObserver
+from controllers.observer import DEFAULT_BETA
 from controllers.periodic import (
     CELL_SAMPLES,
+    GUARD_BETA,
     MAX_CELLS,
     MAX_PERIOD_SAMPLES,
     Q_SIDE,
     bspline_weights,
+    guard_weight,
 )
+from controllers.smc import DEFAULT_REACH, REACH_REPETITIVE
 from pamsim.plant import LinearPlant
 from pamsim.resources import fmu_source_dir
 
@@ -137,3 +141,33 @@ def test_memory_carries_a_periodic_disturbance_across_the_dead_time(cls):
     assert held > 1.2 * rms
     assert slow == pytest.approx(rms, rel=0.1)
     assert learned < 0.3 * rms < 0.25 * held
+
+
+def test_the_guard_weight_holds_one_period_then_fades_over_the_second():
+    assert guard_weight(0, None) == guard_weight(10**6, None) == 0.0
+    assert [guard_weight(k, 100.0) for k in (0, 99, 100, 150, 200, 10**6)] == [
+        1.0, 1.0, 1.0, 0.5, 0.0, 0.0]
+
+
+def test_while_the_memory_is_empty_the_fast_offset_and_the_delay_reach_stand_in():
+    period = 100
+    ob = PeriodicObserver(PAPER_MODEL, predictor="hold", period_samples=period)
+    assert ob.guard == 1.0 and GUARD_BETA == DEFAULT_BETA
+    for k in range(3 * period):  # the model at rest, the angle up by 0.3 deg
+        ob.measure(0.0 if k == 0 else 0.3)
+        w = guard_weight(k, float(period))
+        assert ob.guard == w
+        blend = w * ob._fast + (1 - w) * ob.offset
+        assert ob.p_hat == pytest.approx(blend + ob.memory(k + ob.model.d), abs=1e-12)
+        if k == 30:  # the fast offset has followed the 0.3 deg, the slow one not yet
+            assert ob._fast == pytest.approx(0.3 * (1 - GUARD_BETA**30), rel=0.2)
+            assert ob._fast > 0.25 > 10 * ob.offset
+        ob.commit(0.0)
+    rep = DFISMC(PAPER_MODEL, period_s=period * PAPER_MODEL.ts)
+    for k in range(3 * period):  # the law blends its reaching factor with the same weight
+        rep.step(0.0, 1.0)
+        w = guard_weight(k, float(period))
+        assert rep._rho == w * DEFAULT_REACH + (1 - w) * REACH_REPETITIVE
+    assert rep._rho == REACH_REPETITIVE
+    # without a period there is no memory to stand in for, and no guard
+    assert DFISMC(PAPER_MODEL).observer.guard == 0.0

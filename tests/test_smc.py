@@ -148,3 +148,41 @@ def test_controllers_import_numpy_only():
             "'pamsim') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_without_the_disturbance_observer_the_delay_law_regulates_the_smith_prediction():
+    """The conventional DSMC of the paper's comparison: no estimate, no p_hat."""
+    # the plant's input gain is 0.8 times the model's: a mismatch for both to handle
+    plant_model = PAPER_MODEL.replace(b1=0.8 * PAPER_MODEL.b1, b2=0.8 * PAPER_MODEL.b2)
+    us = {}
+    for flag in (True, False):
+        ctl = DSMC(PAPER_MODEL, variant="delay", disturbance_observer=flag)
+        assert ctl.disturbance_observer is flag and ctl.preview == PAPER_MODEL.d + 1
+        plant, y, us[flag] = LinearPlant(plant_model, seed=0), 0.0, []
+        for k in range(800):
+            u = ctl.step(y, 5.0 * math.sin(2 * math.pi * (k + ctl.preview) / 400))
+            us[flag].append(u)
+            if not flag:
+                ob = ctl.observer
+                assert ctl.last.p_hat_k == 0.0 and ob.theta == 0.0
+                # the model output corrected by the mismatch as measured (after the
+                # commit the model output of this step is ob._ym1)
+                assert ctl.last.y_pred_k == (ob._ym1 + ob.offset) + ob._y0
+            y = plant.step(u)
+    assert np.max(np.abs(np.subtract(us[True], us[False]))) > 1e-3
+
+
+@pytest.mark.parametrize("variant", ["delay", "paper"])
+def test_the_observer_switch_changes_the_law(variant):
+    runs = {}
+    for flag in (True, False):
+        ctl = DFISMC(PAPER_MODEL, variant=variant, disturbance_observer=flag)
+        runs[flag] = [ctl.step(0.1 * k + (0.5 if k > 50 else 0.0), 1.0) for k in range(200)]
+    assert runs[True] != runs[False]
+
+
+def test_the_repetitive_variant_needs_its_observer():
+    with pytest.raises(ParameterError, match="repetitive variant's memory"):
+        DSMC(PAPER_MODEL, disturbance_observer=False)
+    with pytest.raises(ParameterError, match="disturbance_observer must be True or False"):
+        DSMC(PAPER_MODEL, variant="delay", disturbance_observer=0)

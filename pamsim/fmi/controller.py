@@ -64,6 +64,7 @@ def controller_values(law: str, model: SOPDTModel, params: dict) -> dict:
               "ts": model.ts}
     known = fmu_parameters()
     enum_of = {v["name"]: v["type"] for v in table.VARIABLES if v["type"] in table.ENUMERATIONS}
+    flags = {v["name"] for v in table.VARIABLES if v["type"] == "bool"}
     for key, value in params.items():
         if key not in known:
             raise ParameterError(f"unknown controller parameter {key!r}; expected one of "
@@ -76,8 +77,11 @@ def controller_values(law: str, model: SOPDTModel, params: dict) -> dict:
             if key in _NONE_VALUES:
                 values[var] = _NONE_VALUES[key]  # the FMU's "variant default", "off"
             continue
-        if var not in enum_of and (isinstance(value, (bool, str))
-                                   or not isinstance(value, Real)):
+        if var in flags:
+            if not isinstance(value, bool):
+                raise ParameterError(f"{key} must be True or False, got {value!r}")
+        elif var not in enum_of and (isinstance(value, (bool, str))
+                                     or not isinstance(value, Real)):
             raise ParameterError(f"{key} must be a number, got {value!r}")
         if key in ("reach", "beta") and not (0.0 <= float(value) < 1.0):
             # the FMU reads a negative reach or beta as "the variant's default"; the
@@ -279,6 +283,9 @@ class FMUController(FMUInstance):
             if var.type in ("Real", "Float64"):
                 setter = fmu.setReal if self.fmi_version == 2 else fmu.setFloat64
                 self._call(f"setting {name}", setter, ref, [float(value)], error=ParameterError)
+            elif var.type == "Boolean":
+                self._call(f"setting {name}", fmu.setBoolean, ref, [bool(value)],
+                           error=ParameterError)
             elif var.type == "Enumeration":
                 setter = fmu.setInteger if self.fmi_version == 2 else fmu.setInt64
                 self._call(f"setting {name}", setter, ref, [int(value)], error=ParameterError)

@@ -165,7 +165,7 @@ def _controller_arrays(law: str, ctl, gains: dict, n_vr: int):
     settings = dict(gains)
     # what the Python law runs, not the table's default (the period comes from the
     # reference, given to the law by track)
-    for key in ("variant", "predictor", "period_s"):
+    for key in ("variant", "predictor", "period_s", "disturbance_observer"):
         if hasattr(ctl, key):
             settings[key] = getattr(ctl, key)
     kinds = {v["name"]: v for v in table.VARIABLES}
