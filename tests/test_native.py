@@ -93,6 +93,15 @@ def test_gains_and_variant_reach_the_c_core(built_native):
     py, nat = _pair(scenario="sine-0.5hz", controller="dsmc", cycles=1, sensor_noise=False,
                     gains={"lam": 0.3, "k_sw": 0.02})
     assert np.max(np.abs(nat.record["u_mpa"] - py.record["u_mpa"])) <= 1e-9
+    # the paper's DSMC column: the delay law without its disturbance observer
+    py, nat = _pair(scenario="sine-1.0hz", controller="dsmc", load_kg=2.5, cycles=2,
+                    gains={"variant": "delay", "disturbance_observer": False})
+    assert np.max(np.abs(nat.record["u_mpa"] - py.record["u_mpa"])) <= 1e-9
+    assert np.max(np.abs(nat.record["y_deg"] - py.record["y_deg"])) <= TOL_DEG
+    assert not np.any(nat.record["p_hat_deg"])  # no estimate
+    with_obs = track("sine-1.0hz", controller="dsmc", load_kg=2.5, cycles=2, warmup_cycles=0,
+                     gains={"variant": "delay"}, model=PAPER_MODEL, engine="native")
+    assert abs(with_obs.rmste_deg - nat.rmste_deg) > 0.1
 
 
 def test_engines_choose_and_refuse(built_native, tmp_path, monkeypatch):
