@@ -8,7 +8,11 @@ import numpy as np
 
 from .errors import DataError
 
-__all__ = ["mte", "rmste", "chatter", "u_max", "summary", "of_record"]
+__all__ = ["mte", "rmste", "chatter", "u_max", "summary", "of_record", "cycle_rmste",
+           "learning_summary", "LAST_CYCLES"]
+
+#: Cycles at the end of a run over which the learnt steady state is scored.
+LAST_CYCLES = 5
 
 
 def _err(ref, y) -> np.ndarray:
@@ -60,3 +64,24 @@ def of_record(record) -> dict[str, float]:
     w = int(record.meta.get("warmup_steps", 0))
     c = record.columns
     return summary(c["ref_deg"][w:], c["y_deg"][w:], c["u_mpa"][w:], record.ts)
+
+
+def cycle_rmste(ref, y, steps_per_cycle: int) -> list[float]:
+    """RMSTE of each whole cycle of ``steps_per_cycle`` samples, in order [deg]."""
+    e = _err(ref, y)
+    n = int(steps_per_cycle)
+    if n < 1 or e.size < n:
+        raise DataError(f"a cycle of {steps_per_cycle!r} samples does not fit in {e.size}")
+    whole = e[: (e.size // n) * n].reshape(-1, n)
+    return [float(v) for v in np.sqrt(np.mean(whole * whole, axis=1))]
+
+
+def learning_summary(per_cycle) -> dict[str, float]:
+    """The first cycle's RMSTE and the RMSTE over the last :data:`LAST_CYCLES` cycles
+    (all of them if there are fewer) from the per-cycle RMSTEs [deg]."""
+    c = np.asarray(per_cycle, dtype=float)
+    if c.size == 0:
+        raise DataError("no cycle to score")
+    last = c[-LAST_CYCLES:]
+    return {"rmste_first_cycle_deg": float(c[0]),
+            "rmste_last5_deg": float(np.sqrt(np.mean(last * last)))}

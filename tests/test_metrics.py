@@ -44,3 +44,19 @@ def test_bad_shapes(ref, y):
 def test_chatter_needs_a_sample_time(ts):
     with pytest.raises(DataError, match="ts"):
         chatter([0.0, 1.0], ts)
+
+
+def test_cycle_rmste_and_the_learning_summary():
+    from pamsim.metrics import cycle_rmste, learning_summary
+
+    ref = np.zeros(40)
+    y = np.concatenate([np.full(10, 4.0), np.full(10, 2.0), np.full(10, 1.0), np.full(10, 3.0)])
+    per = cycle_rmste(ref, y, 10)
+    assert per == [4.0, 2.0, 1.0, 3.0]
+    s = learning_summary(per)
+    assert s["rmste_first_cycle_deg"] == 4.0
+    # fewer than five cycles: the last five are all of them, the mean of the squares
+    assert s["rmste_last5_deg"] == pytest.approx(np.sqrt((16 + 4 + 1 + 9) / 4))
+    assert learning_summary([9.0] + [1.0] * 9)["rmste_last5_deg"] == 1.0
+    with pytest.raises(DataError):
+        cycle_rmste(ref, y, 50)

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from controllers import VARIANTS
 from pamsim.cli import main
 from pamsim.errors import ConfigError
 from pamsim.laws import make_controller
@@ -35,9 +34,13 @@ def test_shortened_scenario_end_to_end(model, controller, load):
     doc, rec = res.document, res.record
     assert list(doc) == list(TRACK_KEYS)
     assert doc["sim_s"] == pytest.approx(2.0)
-    assert len(rec) == 3 * 200 and rec.meta["warmup_steps"] == 200
-    # tracks: bounded error, never beyond the limits, finite everywhere
-    assert 0.0 < doc["rmste_deg"] < 10.0
+    # scored from the start, as the paper: no warm-up unless one is asked for
+    assert len(rec) == 2 * 200 and rec.meta["warmup_steps"] == 0
+    warm = track(spec, cycles=1, warmup_cycles=1)
+    assert len(warm.record) == 2 * 200 and warm.record.meta["warmup_steps"] == 200
+    # tracks: bounded error (the start-up from rest included), never beyond the limits,
+    # finite everywhere
+    assert 0.0 < doc["rmste_deg"] < 15.0
     assert doc["u_max_mpa"] <= 0.7 + 1e-12
     assert np.all(np.isfinite(rec["theta_deg"]))
     # the plant's true angle and the measured one differ only by the sensor
@@ -66,7 +69,7 @@ def test_track_plot_and_csv(tmp_path):
                  "--csv", str(csv)]) == 0
     assert png.stat().st_size > 10_000
     data = np.genfromtxt(csv, delimiter=",", names=True)
-    assert data.size == 2 * 500
+    assert data.size == 500  # one cycle, scored from the start
 
 
 def test_bad_controller_and_gains(model):
@@ -100,87 +103,157 @@ def test_paper_rows_and_targets():
     assert [k for _, _, k, _ in TARGETS] == [10, 6, 10, 10]
 
 
+ROW_KEYS = {"variant", "disturbance_observer", "gains", "cycles", "warmup_cycles",
+            "rmste_first_cycle_deg", "rmste_last5_deg", "rmste_cycles_deg"}
+
+
 @pytest.mark.slow
 def test_reproduce_json_contract(tmp_path, capsys):
-    rc = main(["reproduce", "--out", str(tmp_path), "--cycles", "1", "--json"])
+    rc = main(["reproduce", "--out", str(tmp_path), "--cycles", "2", "--json"])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"identification", "rows", "wall_s"}
+    assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s"}
     assert set(doc["identification"]) == {"experiments", "mean", "sd", "chosen"}
+    # the paper's columns: DFISMC delay with its observer, DSMC delay without one
     assert len(doc["rows"]) == 24
     for row in doc["rows"]:
-        assert set(row) == set(TRACK_KEYS) | {"paper_mte_deg", "paper_rmste_deg"}
+        assert set(row) == set(TRACK_KEYS) | ROW_KEYS | {"paper_mte_deg", "paper_rmste_deg"}
+        assert (row["variant"], row["cycles"], row["warmup_cycles"]) == ("delay", 2, 0)
+        assert row["disturbance_observer"] is (row["controller"] == "dfismc")
+        assert len(row["rmste_cycles_deg"]) == 2
+    # beyond the paper: the learning law beside its memoryless law, and PI-Smith
+    beyond = doc["beyond_rows"]
+    assert len(beyond) == 36
+    assert {(r["controller"], r["variant"]) for r in beyond} == {
+        ("dfismc", "repetitive"), ("dsmc", "repetitive"), ("pi-smith", None)}
+    for row in beyond:
+        assert ROW_KEYS <= set(row) and row["warmup_cycles"] == 0
+        assert row["rmste_first_cycle_deg"] == row["rmste_cycles_deg"][0]
+        if row["controller"] != "pi-smith":
+            paper = next(r for r in doc["rows"] if r["scenario"] == row["scenario"]
+                         and r["load_kg"] == row["load_kg"] and r["controller"] == "dfismc")
+            if row["controller"] == "dfismc":  # its memoryless law is the paper's column
+                assert row["memoryless_rmste_deg"] == paper["rmste_deg"]
     text = (tmp_path / "results.md").read_text()
     assert "Table 4" in text and "Table 5" in text and "Table 2" in text
-    # the baseline: in the report and results.json, not in the paper's rows of --json
+    assert "scored over 2 cycles (the paper: ten) from the start" in text
+    paper_part, beyond_part = text.split("## Beyond the paper", 1)
+    assert "PI-Smith" not in paper_part and "PI-Smith" in beyond_part
     full = json.loads((tmp_path / "results.json").read_text())
-    assert len(full["baseline_rows"]) == 12
-    assert {r["controller"] for r in full["baseline_rows"]} == {"pi-smith"}
-    assert {r["controller"] for r in doc["rows"]} == {"dfismc", "dsmc"}
-    assert "RMSTE PI-SMITH" in text
-    assert {r["variant"] for r in full["variant_rows"]} == {"paper", "delay"}
-    assert len(full["variant_rows"]) == 48
-    assert "The three variants beside the paper" in text
+    assert {(r["controller"], r["variant"], r["disturbance_observer"])
+            for r in full["variant_rows"]} == {("dfismc", "paper", True), ("dsmc", "paper", True),
+                                               ("dsmc", "delay", True)}
+    assert all(ROW_KEYS <= set(r) for r in full["variant_rows"] + full["retuned_rows"])
     for name in ("fig2_identification", "fig4_sines_noload", "fig9_metrics_load",
-                 "figv_errors_load", "figv_bars_noload"):
+                 "figv_errors_load", "figv_bars_noload", "figl_learning_curves",
+                 "figl_traces_load"):
         assert (tmp_path / "img" / f"{name}.png").stat().st_size > 10_000
 
 
-def test_the_three_variants_stand_beside_the_paper():
-    from pamsim.studies import variants
+def _rows(value=1.0):
+    """Rows per role as reproduce collects them, with made-up numbers."""
+    from pamsim.studies import beyond
+    from pamsim.studies.reproduce import ROLES
     from pamsim.studies.track import LOADS_KG
     from pamsim.trajectories import SCENARIOS
 
-    assert variants.ORDER == ("paper", "delay", "repetitive")
-    assert set(variants.ORDER) == set(VARIANTS)
-    rows, vrows = [], []
-    for s in SCENARIOS:
-        for ld in LOADS_KG:
-            for c in ("dfismc", "dsmc"):
-                rows.append({"scenario": s, "controller": c, "load_kg": ld, "mte_deg": 2.0,
-                             "rmste_deg": 1.0, "chatter_mpa_s": 0.5, **paper_row(s, c, ld)})
-                for i, v in enumerate(variants.OTHER_VARIANTS):
-                    vrows.append({**rows[-1], "rmste_deg": 10.0 + i, "variant": v})
+    rows = {}
+    for i, (role, (_, laws)) in enumerate(ROLES.items()):
+        rows[role] = []
+        for s in SCENARIOS:
+            for ld in LOADS_KG:
+                for c, extra in laws.items():
+                    rms = value * (1 + i)
+                    row = {"scenario": s, "controller": c, "load_kg": ld, "mte_deg": 2 * rms,
+                           "rmste_deg": rms, "chatter_mpa_s": 0.5, "rmste_first_cycle_deg": rms,
+                           "rmste_last5_deg": rms, "rmste_cycles_deg": [rms] * 10,
+                           "variant": extra.get("variant", "repetitive")}
+                    if c != "pi-smith":
+                        row.update(paper_row(s, c, ld))
+                    rows[role].append(row)
+    rows["beyond"] = beyond.beyond_rows(rows)
+    return rows
+
+
+def test_the_printed_law_stands_beside_the_papers_columns():
+    from pamsim.studies import variants
+
+    rows = _rows()
     figures = {k: f"{k}.png" for k in variants.FIGURES}
-    md = variants.markdown(rows, vrows, figures)
+    md = variants.markdown(rows, figures)
     tables = [ln for ln in md.splitlines() if ln.startswith("| scenario |")]
     assert len(tables) == 6  # MTE, RMSTE and chattering, per load
     cols = [c.strip() for c in tables[1].strip("|").split("|")]
-    assert cols == ["scenario", "DSMC paper", "DSMC paper var.", "DSMC delay var.",
-                    "DSMC repetitive", "DFISMC paper", "DFISMC paper var.",
-                    "DFISMC delay var.", "DFISMC repetitive"]
+    assert cols == ["scenario", "DSMC paper", "DSMC printed", "DSMC delay, no observer",
+                    "DSMC delay + observer", "DFISMC paper", "DFISMC printed", "DFISMC delay"]
     first = [ln for ln in md.splitlines() if ln.startswith("| sine-0.2hz |")][1]
-    assert first.split("|")[3:5] == [" 10.00 ", " 11.00 "]  # paper var., delay var.
+    # the roles' made-up RMSTEs: paper 1, observer 2, printed 3
+    assert first.split("|")[3:6] == [" 3.00 ", " 1.00 ", " 2.00 "]
+    assert "repetitive" not in md  # the learning law is beyond the paper
     assert all(f"({name})" in md for name in figures.values())
 
 
-def test_the_baseline_stands_beside_the_papers_columns_in_tables_4_and_5():
+def test_the_report_keeps_the_paper_columns_and_what_is_beyond_apart():
     from pamsim.studies.report import results_markdown
-    from pamsim.studies.track import LOADS_KG
-    from pamsim.trajectories import SCENARIOS
+    from pamsim.studies.reproduce import FIGURES
 
-    def row(sid, ctl, load, rms):
-        doc = {"scenario": sid, "controller": ctl, "load_kg": load, "mte_deg": 2 * rms,
-               "rmste_deg": rms, "chatter_mpa_s": 0.5}
-        return doc if ctl == "pi-smith" else {**doc, **paper_row(sid, ctl, load)}
-
-    rows = [row(s, c, ld, 1.0) for s in SCENARIOS for ld in LOADS_KG for c in ("dfismc", "dsmc")]
-    base = [row(s, "pi-smith", ld, 7.25) for s in SCENARIOS for ld in LOADS_KG]
+    rows = _rows()
     tuned = {"description": "", "dfismc": {"alpha": 0.8}, "dsmc": {"lam": 0.1}}
-    meta = {"command": "test", "version": "0", "wall_s": 0.0, "workers": 1, "cycles": 1,
-            "warmup_cycles": 1}
-    figures = {f"fig{i}": f"f{i}.png" for i in (2, 4, 5, 6, 7, 8, 9)}
-    md = results_markdown("ident", rows, rows, tuned, meta, figures, baseline_rows=base)
-    tables = [ln for ln in md.splitlines() if ln.startswith("| scenario |")]
-    assert len(tables) == 4  # Tables 4 and 5, and the retuned pair's two
-    for head in tables[:2]:
-        cols = [c.strip() for c in head.strip("|").split("|")]
-        assert cols[-3:] == ["MTE PI-SMITH", "RMSTE PI-SMITH", "chatter PI-SMITH [MPa/s]"]
-        assert not any("PI-SMITH paper" in c for c in cols)
-    assert all("PI-SMITH" not in head for head in tables[2:])  # only the paper's laws retuned
-    line = next(ln for ln in md.splitlines() if ln.startswith("| sine-0.2hz |"))
-    assert line.endswith("| 14.50 | 7.25 | 0.50 |")
-    assert "PI-SMITH is not in the paper" in md
-    # without baseline rows the report is what it was
-    plain = results_markdown("ident", rows, rows, tuned, meta, figures)
-    assert "PI-SMITH" not in plain
+    meta = {"command": "test", "version": "0", "wall_s": 0.0, "workers": 1, "cycles": 10,
+            "warmup_cycles": 0}
+    figures = {k: f"{k}.png" for k in FIGURES}
+    md = results_markdown("ident", rows, tuned, meta, figures)
+    assert "scored over 10 cycles from the start" in md and "warm-up" not in md.split("##")[0]
+    paper_part, beyond_part = md.split("## Beyond the paper", 1)
+    assert "PI-Smith" not in paper_part and "PI-SMITH" not in paper_part
+    assert "`disturbance_observer=False`" in paper_part
+    tables = [ln for ln in paper_part.splitlines() if ln.startswith("| scenario | MTE DSMC")]
+    assert len(tables) == 2 and tables[0].endswith("chatter DSMC + observer [MPa/s] |")
+    # the learning law's table: learning / memoryless / ratio per law, then PI-Smith
+    head = next(ln for ln in beyond_part.splitlines() if ln.startswith("| scenario |"))
+    assert [c.strip() for c in head.strip("|").split("|")] == [
+        "scenario", "DFISMC learning", "DFISMC memoryless", "ratio", "DSMC learning",
+        "DSMC memoryless", "ratio", "PI-Smith"]
+    line = next(ln for ln in beyond_part.splitlines() if ln.startswith("| sine-0.2hz |"))
+    # learning 4 against memoryless 1 (DFISMC's is the paper's column), PI-Smith 5
+    assert line.startswith("| sine-0.2hz | 4.00 / 4.00 / 4.00 | 1.00 / 1.00 / 1.00 | "
+                           "4.00 / 4.00 |")
+    assert line.endswith("| 5.00 / 5.00 / 5.00 |")
+    assert "| RMSTE <= the memoryless law's in >= 12 of 12 | 0 of 12 | missed |" in beyond_part
+    warm = results_markdown("ident", rows, tuned, {**meta, "warmup_cycles": 1}, figures)
+    assert "1 warm-up cycle(s)" in warm and "not the paper's protocol" in warm
+
+
+def test_learning_targets_count_against_the_memoryless_law():
+    from pamsim.studies.beyond import LEARNING_TARGETS, learning_targets
+
+    rows = _rows()
+    beyond = rows["beyond"]
+    for r in beyond:
+        if r["controller"] == "dfismc":
+            r["rmste_deg"] = 0.5 * r["memoryless_rmste_deg"]
+            r["rmste_last5_deg"] = 0.3 * r["memoryless_rmste_last5_deg"]
+    beyond[0]["rmste_deg"] = 1.1 * beyond[0]["memoryless_rmste_deg"]  # one row worse
+    t = learning_targets(beyond, "dfismc")
+    assert [need for _, _, need in LEARNING_TARGETS] == [12, 10, 10]
+    assert sum(t["never_worse"]) == 11 and sum(t["rmste_le_0_6x"]) == 11
+    assert sum(t["last5_le_0_35x"]) == 12
+
+
+def test_no_warm_up_by_default_anywhere():
+    import inspect
+
+    from pamsim.cli import build_parser
+    from pamsim.studies.reproduce import reproduce
+    from pamsim.studies.track import DEFAULT_WARMUP_CYCLES
+    from pamsim.sweeps.spec import Study, parse_spec
+
+    assert DEFAULT_WARMUP_CYCLES == 0
+    assert TrackSpec("sine-0.5hz").warmup_cycles == 0
+    assert inspect.signature(reproduce).parameters["warmup_cycles"].default == 0
+    parser = build_parser()
+    for argv in (["track", "--scenario", "sine-0.5hz"], ["reproduce"]):
+        assert parser.parse_args(argv).warmup_cycles == 0
+    assert Study.__dataclass_fields__["warmup_cycles"].default == 0
+    study = parse_spec({"study": {"name": "w", "plant": "linear", "scenarios": ["sine-0.5hz"]}})
+    assert study.warmup_cycles == 0

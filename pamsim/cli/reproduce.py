@@ -64,7 +64,10 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     p.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes")
     p.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="recorded cycles per run")
-    p.add_argument("--warmup-cycles", type=int, default=DEFAULT_WARMUP_CYCLES)
+    p.add_argument("--warmup-cycles", type=int, default=DEFAULT_WARMUP_CYCLES,
+                   help="cycles run before the recorded ones and left out of the metrics "
+                        f"(default {DEFAULT_WARMUP_CYCLES}: scored from the start, as the "
+                        "paper; a warm-up is printed in the report)")
     add_plant_params_arg(p)
     add_rerun_args(p, many=True)
     p.set_defaults(func=run)

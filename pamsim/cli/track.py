@@ -67,7 +67,9 @@ def register(sub) -> None:
     p.add_argument("--load", type=finite_float, default=0.0, metavar="KG", help="load mass [kg]")
     p.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="recorded cycles")
     p.add_argument("--warmup-cycles", type=int, default=DEFAULT_WARMUP_CYCLES,
-                   help="cycles run before the recording (left out of the metrics)")
+                   help="cycles run before the recording, left out of the metrics "
+                        f"(default {DEFAULT_WARMUP_CYCLES}: scored from the start, as the "
+                        "paper)")
     p.add_argument("--plant", default="mujoco", metavar="|".join((*PLANT_KINDS, "fmu:PATH")),
                    help="the MuJoCo rig (default), the paper's model, or the rig as an FMU "
                         "(PAMRig.fmu, co-simulated through fmpy)")

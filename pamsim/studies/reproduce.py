@@ -1,4 +1,25 @@
-"""``pamsim reproduce``: identification, every scenario x load x controller, the report."""
+"""``pamsim reproduce``: identification, every scenario x load x law, the report.
+
+The runs, by the part of the report they stand in (:data:`ROLES`):
+
+``paper``
+    the paper's columns of Tables 4 and 5: DFISMC in the ``delay`` variant with its
+    disturbance observer, DSMC in the ``delay`` variant without one (the conventional
+    DSMC of the comparison), Table 3 gains;
+``observer``
+    DSMC in the ``delay`` variant with the disturbance observer, beside its column;
+``printed``
+    both laws as printed (``variant="paper"``);
+``learning``
+    both laws in the default ``repetitive`` variant (pamsim's own: beyond the paper);
+``baseline``
+    the PI-Smith baseline (beyond the paper);
+``retuned``
+    the learning law with the gains of ``pamsim tune``.
+
+Every run is scored over ``cycles`` cycles from the start unless ``warmup_cycles``
+asks for a warm-up, and every row says so (``cycles``, ``warmup_cycles``).
+"""
 
 from __future__ import annotations
 
@@ -16,30 +37,53 @@ from controllers import DEFAULT_VARIANT
 from .. import __version__
 from ..identification.report import plot_fits, table2_markdown
 from ..identification.runner import run_experiments
-from ..laws import BASELINE_NAMES, GAIN_SETS, LAW_NAMES, PAPER_LAW_NAMES, gains, load_tuned
+from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
+from ..metrics import cycle_rmste, learning_summary
 from ..plant.authority import authority
 from ..plant.factory import PlantFactory
 from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
-from ..trajectories import DEFAULT_CYCLES, SCENARIOS
-from . import variants
-from .report import GAITS, SINES, paper_row, plot_bars, plot_group, results_markdown
+from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
+from . import beyond, variants
+from .figures import plot_bars, plot_traces
+from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
-__all__ = ["reproduce", "FIGURES"]
+__all__ = ["reproduce", "FIGURES", "ROLES", "PAPER_COLUMNS"]
 
 #: Figure keys and file names, after the paper's figures they stand for.
 FIGURES = {"fig2": "fig2_identification.png", "fig4": "fig4_sines_noload.png",
            "fig5": "fig5_gait_noload.png", "fig6": "fig6_metrics_noload.png",
            "fig7": "fig7_sines_load.png", "fig8": "fig8_gait_load.png",
-           "fig9": "fig9_metrics_load.png", **variants.FIGURES}
+           "fig9": "fig9_metrics_load.png", **variants.FIGURES, **beyond.FIGURES}
 #: The hand-written discussion that closes the report.
 DISCUSSION_FILE = "results_discussion.md"
+#: The laws in the paper's columns: law -> the keywords of its variant.
+PAPER_COLUMNS = {"dfismc": {"variant": "delay"},
+                 "dsmc": {"variant": "delay", "disturbance_observer": False}}
+#: Every set of runs: role -> (gain set, law -> keywords over the gain set).
+ROLES = {
+    "paper": ("table3", PAPER_COLUMNS),
+    "observer": ("table3", {"dsmc": {"variant": "delay"}}),
+    "printed": ("table3", {law: {"variant": "paper"} for law in PAPER_LAW_NAMES}),
+    "learning": ("table3", {law: {} for law in PAPER_LAW_NAMES}),
+    "baseline": ("table3", {law: {} for law in BASELINE_NAMES}),
+    "retuned": ("retuned", {law: {} for law in PAPER_LAW_NAMES}),
+}
 
 
-def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
-    """Worker: one run; returns its document, light columns for the figures, meta."""
+def _law_keys(controller: str, spec_gains: dict) -> dict[str, Any]:
+    """What a row says about the law it ran: its variant and whether it had the
+    disturbance observer (None for a law that has neither)."""
+    if controller not in PAPER_LAW_NAMES:
+        return {"variant": None, "disturbance_observer": None}
+    return {"variant": spec_gains.get("variant", DEFAULT_VARIANT),
+            "disturbance_observer": bool(spec_gains.get("disturbance_observer", True))}
+
+
+def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict]:
+    """Worker: one run; returns its row and light columns for the figures."""
     spec, rerun_dir = args
     res = track(spec)
     rec = res.record
@@ -47,47 +91,82 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
         path = recording_path(rerun_dir, spec.scenario, spec.load_kg,
                               f"{spec.controller}-{spec.gains_name}")
         log_run(rec, path=path, plant=res.plant)
-    keep = {k: rec.columns[k].astype(np.float32) for k in ("t_s", "ref_deg", "y_deg", "u_mpa")}
-    return res.document, keep, {"warmup_steps": rec.meta["warmup_steps"],
-                                "gains": spec.gains_name}
+    w = rec.meta["warmup_steps"]
+    c = rec.columns
+    per = cycle_rmste(c["ref_deg"][w:], c["y_deg"][w:], scenario(spec.scenario).steps(rec.ts, 1))
+    row = {**res.document, **_law_keys(spec.controller, spec.gains), "gains": spec.gains_name,
+           "warmup_cycles": spec.warmup_cycles, **learning_summary(per),
+           "rmste_cycles_deg": per}
+    keep = {k: c[k].astype(np.float32) for k in ("t_s", "ref_deg", "y_deg", "u_mpa")}
+    return row, keep
 
 
-def _specs(model, cycles: int, warmup_cycles: int, params) -> list[TrackSpec]:
-    """Every gain set x scenario x load x law, in the report's order: every built-in law
-    with Table 3 gains (a baseline with its own), the paper's laws retuned, then the
-    paper's laws in their other variants with Table 3 gains."""
-    main = [TrackSpec(sid, ctl, load, cycles=cycles, warmup_cycles=warmup_cycles, engine="auto",
-                      gains=gains(ctl, gains_name), gains_name=gains_name, model=model,
-                      params=params)
-            for gains_name in GAIN_SETS for sid in SCENARIOS for load in LOADS_KG
-            for ctl in (LAW_NAMES if gains_name == "table3" else PAPER_LAW_NAMES)]
-    return main + [TrackSpec(sid, ctl, load, cycles=cycles, warmup_cycles=warmup_cycles,
-                             engine="auto", gains={**gains(ctl), "variant": v},
-                             gains_name=f"table3-{v}",
-                             model=model, params=params)
-                   for v in variants.OTHER_VARIANTS for sid in SCENARIOS for load in LOADS_KG
-                   for ctl in PAPER_LAW_NAMES]
+def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
+    """Every role x scenario x load x law, in the report's order."""
+    out = []
+    for role, (gain_set, laws) in ROLES.items():
+        for sid in SCENARIOS:
+            for load in LOADS_KG:
+                for law, extra in laws.items():
+                    out.append((role, TrackSpec(
+                        sid, law, load, cycles=cycles, warmup_cycles=warmup_cycles,
+                        engine="auto", gains={**gains(law, gain_set), **extra},
+                        gains_name=gain_set, model=model, params=params)))
+    return out
 
 
-def _variant(spec: TrackSpec) -> str | None:
-    """The variant a run of the other variants was asked for (None: the default run)."""
-    return spec.gains.get("variant") if spec.gains_name.startswith("table3-") else None
+def _collect(results) -> tuple[dict[str, list], dict]:
+    """Rows per role (the paper's laws with the paper's numbers) and columns per
+    (role, load, scenario, law)."""
+    rows: dict[str, list] = {role: [] for role in ROLES}
+    cols: dict = {}
+    for role, spec, row, keep in results:
+        if spec.controller in PAPER_LAW_NAMES:
+            row = {**row, **paper_row(spec.scenario, spec.controller, spec.load_kg)}
+        rows[role].append(row)
+        cols.setdefault(role, {}).setdefault(spec.load_kg, {}).setdefault(
+            spec.scenario, {})[spec.controller] = keep
+    return rows, cols
 
 
-def _figures(ident, rows, cols, warm, img: Path, baseline_rows=(), variant_rows=(),
-             variant_cols=None) -> None:
+def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
     plot_fits(ident, img / FIGURES["fig2"])
     figure_sets = (("fig4", "fig5", "fig6"), ("fig7", "fig8", "fig9"))  # no load, load
-    for i, (load, (fs, fg, fb)) in enumerate(zip(LOADS_KG, figure_sets, strict=True)):
+    laws = list(PAPER_COLUMNS)
+    names = {"dfismc": "DFISMC (delay)", "dsmc": "DSMC (delay, no observer)"}
+    groups = [(f"{law.upper()}, the paper" if src == "paper" else f"{names[law]}, pamsim",
+               rows["paper"], law, "paper_" if src == "paper" else "",
+               {"alpha": 0.35 if src == "paper" else 1.0})
+              for law in reversed(laws) for src in ("paper", "pamsim")]  # DSMC first
+    for load, (fs, fg, fb) in zip(LOADS_KG, figure_sets, strict=True):
         label = "no load" if load == 0 else f"{load:g} kg load"
-        plot_group(cols[load], SINES, img / FIGURES[fs], f"Sines, {label}", warm)
-        plot_group(cols[load], GAITS, img / FIGURES[fg], f"Knee gait pattern, {label}", warm)
-        plot_bars(rows, load, img / FIGURES[fb], f"MTE and RMSTE, {label}", baseline_rows)
-        if variant_cols:
-            variants.plot_errors(variant_cols[load], img / FIGURES[f"figv{i}"],
-                                 f"DFISMC's tracking error per variant, {label}", warm)
-            variants.plot_bars(rows, variant_rows, load, img / FIGURES[f"figb{i}"],
-                               f"RMSTE and chattering per variant, {label}")
+        for key, sids, what in ((fs, SINES, "Sines"), (fg, GAITS, "Knee gait pattern")):
+            plot_traces(cols["paper"][load], sids, img / FIGURES[key],
+                        f"{what}, {label}: the paper's columns", warm_s, laws, names)
+        plot_bars(groups, SCENARIOS, load, (("mte_deg", "MTE [deg]"),
+                                            ("rmste_deg", "RMSTE [deg]")),
+                  img / FIGURES[fb], f"MTE and RMSTE, {label}: the paper's laws, "
+                                     "the paper's numbers and pamsim's")
+    variants.figures(rows, cols, warm_s, img)
+    beyond.figures(rows, cols, warm_s, img, warmup_cycles)
+
+
+def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
+    """Identification, then every run and the authority, on ``workers`` processes."""
+    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=get_context("fork")) as pool:
+        ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
+        plan = specs(ident.chosen.fit.model)
+        futures = [pool.submit(_run, (s, str(rerun_dir) if rerun_dir else None))
+                   for _, s in plan]
+        auth_futures = {load: pool.submit(authority, load, params=params) for load in LOADS_KG}
+        results = []
+        with bar(len(plan), "reproduce", enabled=progress) as pbar:
+            for (role, spec), fut in zip(plan, futures, strict=True):
+                results.append((role, spec, *fut.result()))
+                pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
+                pbar.update(1)
+        auth = {load: f.result() for load, f in auth_futures.items()}
+    return ident, results, auth
 
 
 def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
@@ -99,11 +178,14 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     ``params`` (:class:`~pamsim.plant.PlantParams`) replaces the default plant, for
     the identification, every run and the authority.
 
-    Returns the ``--json`` document: ``{"identification", "rows", "wall_s"}`` where rows
-    are the paper's laws' Table 3 runs, each a track document plus the paper's MTE and
-    RMSTE. results.json adds the retuned runs, the baselines' (``baseline_rows``,
-    track documents: the paper has no numbers for them) and the paper's laws in their
-    other variants (``variant_rows``, each with its ``variant``).
+    Returns the ``--json`` document ``{"identification", "rows", "beyond_rows",
+    "wall_s"}``: ``rows`` are the paper's columns (:data:`PAPER_COLUMNS`, Table 3
+    gains), each a track document with the paper's MTE and RMSTE; ``beyond_rows`` the
+    learning law and the PI-Smith baseline, each with the memoryless law beside it.
+    Every row carries ``variant``, ``disturbance_observer``, ``cycles``,
+    ``warmup_cycles``, ``rmste_first_cycle_deg``, ``rmste_last5_deg`` and the per-cycle
+    ``rmste_cycles_deg``. results.json adds ``variant_rows`` (the printed law, DSMC
+    with its observer) and the retuned runs.
     """
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -112,49 +194,23 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     if rerun_dir is not None:
         Path(rerun_dir).mkdir(parents=True, exist_ok=True)
     tuned = load_tuned()
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=get_context("fork")) as pool:
-        ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
-        specs = _specs(ident.chosen.fit.model, cycles, warmup_cycles, params)
-        futures = [pool.submit(_run, (s, str(rerun_dir) if rerun_dir else None))
-                   for s in specs]
-        auth_futures = {load: pool.submit(authority, load, params=params) for load in LOADS_KG}
-        results = []
-        with bar(len(specs), "reproduce", enabled=progress) as pbar:
-            for spec, fut in zip(specs, futures, strict=True):
-                results.append((spec, *fut.result()))
-                pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
-                pbar.update(1)
-        auth = {load: f.result() for load, f in auth_futures.items()}
-    rows, retuned_rows, baseline_rows, variant_rows = [], [], [], []
-    cols, vcols, warm = {}, {}, {}
-    for spec, doc, keep, meta in results:
-        variant = _variant(spec)
-        if spec.controller in BASELINE_NAMES:
-            baseline_rows.append(doc)  # not in the paper: no paper columns
-        elif variant is not None:
-            variant_rows.append({**doc, **paper_row(spec.scenario, spec.controller,
-                                                    spec.load_kg), "variant": variant})
-        else:
-            row = {**doc, **paper_row(spec.scenario, spec.controller, spec.load_kg)}
-            (rows if spec.gains_name == "table3" else retuned_rows).append(row)
-        if spec.controller == "dfismc" and spec.gains_name.startswith("table3"):
-            vcols.setdefault(spec.load_kg, {}).setdefault(spec.scenario, {})[
-                variant or DEFAULT_VARIANT] = keep
-        if spec.gains_name == "table3":
-            cols.setdefault(spec.load_kg, {}).setdefault(spec.scenario, {})[spec.controller] = keep
-            warm[spec.scenario] = meta["warmup_steps"]
-    _figures(ident, rows, cols, warm, img, baseline_rows, variant_rows, vcols)
+    ident, results, auth = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params),
+                                    params, workers, rerun_dir, progress)
+    rows, cols = _collect(results)
+    rows["beyond"] = beyond.beyond_rows(rows)
+    warm_s = {sid: warmup_cycles * scenario(sid).period_s for sid in SCENARIOS}
+    _figures(ident, rows, cols, warm_s, img, warmup_cycles)
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
     figures = {k: f"img/{v}" for k, v in FIGURES.items()}
-    md = results_markdown(table2_markdown(ident), rows, retuned_rows, tuned, meta, figures,
-                          data_file(DISCUSSION_FILE).read_text(), auth, baseline_rows,
-                          variants.markdown(rows, variant_rows, figures))
+    md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
+                          data_file(DISCUSSION_FILE).read_text(), auth)
     (out_dir / "results.md").write_text(md)
-    doc = {"identification": ident.to_json_dict(), "rows": rows, "wall_s": wall}
-    full = {**doc, "retuned_rows": retuned_rows,
-            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES},
-            "baseline_rows": baseline_rows, "variant_rows": variant_rows}
+    doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
+           "beyond_rows": rows["beyond"], "wall_s": wall}
+    full = {**doc, "variant_rows": rows["printed"] + rows["observer"],
+            "retuned_rows": rows["retuned"],
+            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}}
     (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
     return doc

@@ -4,11 +4,12 @@ The controllers are designed on the SOPDT model identified from the multisine of
 eq. 5 on the unloaded plant, as the paper designs on its multisine model, and run
 unchanged with the 2.5 kg load.
 
-Recording: the loop starts at rest at 0 deg with the reference's own start;
-``warmup_cycles`` (default 1) cycles are run first and left out of the metrics
-(the start-up transient: nothing can move during the first 110 ms of dead
-time), then ``cycles`` (default 10, as in Section 4.1) cycles are recorded and
-measured. ``warmup_cycles=0`` measures from the start, as the paper records.
+Recording: the loop starts at rest at 0 deg with the reference's own start, and
+``cycles`` (default 10) cycles are recorded and measured from the start, as the
+paper recorded "ten cycles from the start time of the experiment" (Section 4.1).
+``warmup_cycles`` (default 0) cycles can be run first and left out of the metrics
+(the start-up transient, where nothing moves for the first 110 ms of dead time);
+scores with a warm-up are not the paper's protocol.
 
 The plant is the MuJoCo rig (``plant="mujoco"``), the paper's model (``"linear"``) or
 the rig as an FMU (``"fmu:PATH"`` to PAMRig.fmu, with fmpy as the master; a controller
@@ -51,8 +52,9 @@ LOADS_KG = (0.0, paper_data.LOAD_KG)
 #: Keys of the ``pamsim track --json`` document (a contract).
 TRACK_KEYS = ("scenario", "controller", "load_kg", "cycles", "mte_deg", "rmste_deg",
               "chatter_mpa_s", "u_max_mpa", "sim_s", "wall_s")
-#: Cycles run before the recording starts, left out of the metrics.
-DEFAULT_WARMUP_CYCLES = 1
+#: Cycles run before the recording starts, left out of the metrics: none, as the paper
+#: scored ten cycles from the start (Section 4.1).
+DEFAULT_WARMUP_CYCLES = 0
 #: How a run is stepped: the Python loop, the native loop, or native when it can.
 ENGINES = ("python", "native", "auto")
 

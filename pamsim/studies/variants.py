@@ -1,145 +1,123 @@
-"""The three variants of the paper's laws beside the paper, for the report of ``reproduce``.
+"""The printed law beside the law in the paper's columns, for the report of ``reproduce``.
 
-The default variant's runs are the report's main rows; the runs of the other two
-(``variant="delay"`` and ``variant="paper"``, Table 3 gains) are the variant rows.
-This module writes their Tables 4 and 5 (MTE, RMSTE, chattering) and draws their
-figures: the tracking error of each variant per scenario, and the RMSTE and
-chattering per variant.
+The paper's laws as printed (``variant="paper"``, eqs. 16-21) cannot run with the
+plant's 110 ms of dead time (docs/derivation.md, section 3); the paper's columns
+hold them in the ``delay`` variant. This module writes, per load, the MTE, RMSTE and
+chattering of the printed law, of the paper's columns and of DSMC with its
+disturbance observer, and draws their figures: the tracking error per law and
+variant, each row on its own scale, and the RMSTE and chattering as bars.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from controllers import DEFAULT_VARIANT, PAPER_LAWS
-
 from ..trajectories import SCENARIOS
-from .report import _find, _plt
+from .figures import STYLE, find, plot_bars, plt, time_label
 from .track import LOADS_KG
 
-__all__ = ["ORDER", "OTHER_VARIANTS", "LABELS", "markdown", "plot_errors", "plot_bars",
-           "FIGURES", "pick"]
+__all__ = ["COLUMNS", "FIGURES", "markdown", "figures", "plot_errors"]
 
-#: The variants in the order the report shows them: as printed, the delay law, the default.
-ORDER = ("paper", "delay", DEFAULT_VARIANT)
-#: The variants run besides the default one.
-OTHER_VARIANTS = tuple(v for v in ORDER if v != DEFAULT_VARIANT)
-#: Column labels.
-LABELS = {"paper": "paper var.", "delay": "delay var.", DEFAULT_VARIANT: f"{DEFAULT_VARIANT}"}
-#: Figure keys and file names: errors per variant and bars per variant, per load.
+#: The columns of the section's tables: label, role of the rows, law (the paper's
+#: numbers are the role None).
+COLUMNS = (("DSMC paper", None, "dsmc"), ("DSMC printed", "printed", "dsmc"),
+           ("DSMC delay, no observer", "paper", "dsmc"),
+           ("DSMC delay + observer", "observer", "dsmc"), ("DFISMC paper", None, "dfismc"),
+           ("DFISMC printed", "printed", "dfismc"), ("DFISMC delay", "paper", "dfismc"))
+#: Figure keys and file names: errors per law and variant and bars, per load.
 FIGURES = {"figv0": "figv_errors_noload.png", "figv1": "figv_errors_load.png",
            "figb0": "figv_bars_noload.png", "figb1": "figv_bars_load.png"}
-#: Line styles of the variants in the error figures.
-_STYLE = {"paper": dict(color="0.6", lw=0.9), "delay": dict(color="tab:orange", lw=1.0),
-          DEFAULT_VARIANT: dict(color="tab:blue", lw=1.2)}
-_LAWS = tuple(reversed(tuple(PAPER_LAWS)))  # DSMC first, as the paper's tables
+#: The error rows of the figure: label, role, law.
+_ERROR_ROWS = (("DFISMC printed", "printed", "dfismc"), ("DSMC printed", "printed", "dsmc"),
+               ("DFISMC delay", "paper", "dfismc"), ("DSMC delay, no observer", "paper", "dsmc"),
+               ("DSMC delay + observer", "observer", "dsmc"))
 
 
-def pick(rows: Sequence[Mapping[str, Any]], variant_rows: Sequence[Mapping[str, Any]],
-         variant: str, sid: str, law: str, load: float) -> Mapping[str, Any]:
-    """The run of one variant: the main rows for the default, else the variant rows."""
-    if variant == DEFAULT_VARIANT:
-        return _find(rows, sid, law, load)
-    table = [r for r in variant_rows if r.get("variant") == variant]
-    return _find(table, sid, law, load)
-
-
-def _table(rows, variant_rows, load: float, metric: str, with_paper: bool) -> list[str]:
-    cols, head = [], []
-    for law in _LAWS:
-        if with_paper:
-            cols.append((law, None))
-            head.append(f"{law.upper()} paper")
-        for v in ORDER:
-            cols.append((law, v))
-            head.append(f"{law.upper()} {LABELS[v]}")
-    out = ["| scenario | " + " | ".join(head) + " |", "|---|" + "---|" * len(cols)]
+def _table(rows: Mapping[str, Sequence[Mapping[str, Any]]], load: float, metric: str
+           ) -> list[str]:
+    cols = [c for c in COLUMNS if c[1] is not None or metric != "chatter_mpa_s"]
+    out = ["| scenario | " + " | ".join(c[0] for c in cols) + " |",
+           "|---|" + "---|" * len(cols)]
     for sid in SCENARIOS:
-        cells = []
-        for law, v in cols:
-            if v is None:
-                cells.append(f"{_find(rows, sid, law, load)['paper_' + metric]:.2f}")
-            else:
-                cells.append(f"{pick(rows, variant_rows, v, sid, law, load)[metric]:.2f}")
+        cells = [f"{find(rows['paper'], sid, law, load)['paper_' + metric]:.2f}" if role is None
+                 else f"{find(rows[role], sid, law, load)[metric]:.2f}"
+                 for _, role, law in cols]
         out.append(f"| {sid} | " + " | ".join(cells) + " |")
     return out
 
 
-def markdown(rows, variant_rows, figures: Mapping[str, str]) -> str:
-    """The section of the report: per load, MTE, RMSTE and chattering of the three
-    variants of both laws (the paper's MTE and RMSTE beside them) and two figures."""
-    lines = ["## The three variants beside the paper", "",
-             "Table 3 gains, both laws, each variant of `controllers.smc.VARIANTS` "
-             f"(docs/derivation.md): `paper` is the law as printed, `delay` the dead-time "
-             f"compensated law, `{DEFAULT_VARIANT}` the default (the figures above). MTE "
-             "and RMSTE in degrees, chattering in MPa/s.", ""]
+def markdown(rows: Mapping[str, Sequence[Mapping[str, Any]]], figures: Mapping[str, str]
+             ) -> str:
+    """The section: per load, MTE, RMSTE and chattering of the printed law, the paper's
+    columns and DSMC with its observer, the paper's numbers beside them, two figures."""
+    lines = ["## The printed law beside the paper's columns", "",
+             "Table 3 gains. *printed*: the law as printed (`variant=\"paper\"`: the "
+             "observer of eqs. 16-17, eq. 21 solved for the next sample as if there were no "
+             "dead time); *delay*: the law of the paper's columns above; DSMC *+ observer*: "
+             "the delay DSMC with DFISMC's disturbance observer (docs/derivation.md, "
+             "sections 3, 4 and 6). MTE and RMSTE in degrees, chattering in MPa/s.", ""]
     for i, load in enumerate(LOADS_KG):
         label = "Without load (Table 4)" if load == 0 else f"With {load:g} kg (Table 5)"
-        lines += [f"### {label}", "", "MTE:", "", *_table(rows, variant_rows, load, "mte_deg",
-                                                          True), "",
-                  "RMSTE:", "", *_table(rows, variant_rows, load, "rmste_deg", True), "",
-                  "Chattering:", "",
-                  *_table(rows, variant_rows, load, "chatter_mpa_s", False), "",
-                  f"![Tracking error per variant, {label}]({figures[f'figv{i}']})", "",
-                  f"![RMSTE and chattering per variant, {label}]({figures[f'figb{i}']})", ""]
+        lines += [f"### {label}", "", "MTE:", "", *_table(rows, load, "mte_deg"), "",
+                  "RMSTE:", "", *_table(rows, load, "rmste_deg"), "",
+                  "Chattering:", "", *_table(rows, load, "chatter_mpa_s"), "",
+                  f"![Tracking error per law and variant, {label}]({figures[f'figv{i}']})", "",
+                  f"![RMSTE and chattering per law and variant, {label}]"
+                  f"({figures[f'figb{i}']})", ""]
     return "\n".join(lines)
 
 
-def plot_errors(cols: Mapping[str, Mapping[str, Any]], path, title: str,
-                warmup: Mapping[str, int]) -> None:
-    """DFISMC's tracking error per scenario, one line per variant (the recorded cycles).
-
-    ``cols[sid][variant]`` holds the run's ``t_s``, ``ref_deg`` and ``y_deg``."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6), squeeze=False)
-    for ax, sid in zip(axes.flat, SCENARIOS, strict=True):
-        w = warmup[sid]
-        for v in ORDER:
-            c = cols[sid][v]
-            t = c["t_s"][w:] - c["t_s"][w]
-            ax.plot(t, c["ref_deg"][w:] - c["y_deg"][w:], label=f"DFISMC {LABELS[v]}",
-                    **_STYLE[v])
-        ax.set_title(sid)
-        ax.set_ylim(-25, 25)
-        ax.grid(alpha=0.3)
-    for ax in axes[:, 0]:
-        ax.set_ylabel("error [deg]")
-    for ax in axes[1]:
-        ax.set_xlabel("time [s]")
-    axes[0, 0].legend(loc="upper right", fontsize=7)
+def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
+                warm_s: Mapping[str, float]) -> None:
+    """Tracking error per scenario (columns) for each law and variant (rows); each row
+    has its own scale, so the printed law's tens of degrees and the delay law's few
+    are both read in full. ``cols[role][load][sid][law]`` holds the run's columns."""
+    pyplot = plt()
+    n = len(SCENARIOS)
+    fig, axes = pyplot.subplots(len(_ERROR_ROWS), n, figsize=(3.4 * n, 1.75 * len(_ERROR_ROWS)),
+                                squeeze=False, sharex="col", sharey="row")
+    for i, (label, role, law) in enumerate(_ERROR_ROWS):
+        for j, sid in enumerate(SCENARIOS):
+            c = cols[role][load][sid][law]
+            ax = axes[i, j]
+            style = {**STYLE[law], "ls": "-", "lw": 0.8}
+            ax.plot(c["t_s"], c["ref_deg"] - c["y_deg"], **style)
+            if warm_s[sid] > 0:
+                ax.axvspan(0.0, warm_s[sid], color="0.92", lw=0)
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7)
+            if i == 0:
+                ax.set_title(sid, fontsize=9)
+        axes[i, 0].set_ylabel(f"{label}\nerror [deg]", fontsize=7)
+    for j in range(n):
+        axes[-1, j].set_xlabel(time_label(warm_s[list(SCENARIOS)[j]]) if j == 0 else "time [s]",
+                               fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
+    pyplot.close(fig)
 
 
-def plot_bars(rows, variant_rows, load: float, path, title: str) -> None:
-    """RMSTE (with the paper's) and chattering per scenario for each law and variant."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-    x = np.arange(len(SCENARIOS))
-    bars = [(law, v) for law in _LAWS for v in (None, *ORDER)]
-    width = 0.8 / len(bars)
-    colors = {"dsmc": "tab:red", "dfismc": "tab:blue"}
-    alpha = {None: 0.25, "paper": 0.45, "delay": 0.7, DEFAULT_VARIANT: 1.0}
-    for ax, metric in zip(axes, ("rmste_deg", "chatter_mpa_s"), strict=True):
-        for i, (law, v) in enumerate(bars):
-            if v is None and metric != "rmste_deg":
-                continue
-            vals = [(_find(rows, s, law, load)["paper_rmste_deg"] if v is None
-                     else pick(rows, variant_rows, v, s, law, load)[metric]) for s in SCENARIOS]
-            ax.bar(x + (i - (len(bars) - 1) / 2) * width, vals, width, color=colors[law],
-                   alpha=alpha[v],
-                   label=f"{law.upper()} {'(the paper)' if v is None else LABELS[v]}")
-        ax.set_xticks(x, list(SCENARIOS), rotation=30, fontsize=8)
-        ax.set_yscale("log")
-        ax.set_ylabel({"rmste_deg": "RMSTE [deg]", "chatter_mpa_s": "chattering [MPa/s]"}[metric])
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=6, ncol=2)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+def figures(rows, cols, warm_s: Mapping[str, float], img: Path) -> None:
+    """The section's figures, per load."""
+    groups = [(label, rows["paper"] if role is None else rows[role], law,
+               "paper_" if role is None else "", _BAR_STYLE[role])
+              for label, role, law in COLUMNS]
+    for i, load in enumerate(LOADS_KG):
+        label = "no load" if load == 0 else f"{load:g} kg load"
+        plot_errors(cols, load, img / FIGURES[f"figv{i}"],
+                    f"Tracking error per law and variant, {label} (each row on its own scale)",
+                    warm_s)
+        plot_bars(groups, SCENARIOS, load, (("rmste_deg", "RMSTE [deg]"),
+                                            ("chatter_mpa_s", "chattering [MPa/s]")),
+                  img / FIGURES[f"figb{i}"],
+                  f"RMSTE and chattering per law and variant, {label}", log=True)
+
+
+#: Bars of each role: the paper's numbers faint, the printed law hatched, the DSMC
+#: with the observer dotted.
+_BAR_STYLE = {None: {"alpha": 0.3}, "printed": {"alpha": 0.55, "hatch": "//"},
+              "paper": {"alpha": 1.0}, "observer": {"alpha": 0.75, "hatch": ".."}}

@@ -26,6 +26,7 @@ from ..laws import CONTROLLER_FORMS, GAIN_SETS, LAW_NAMES, PAPER_LAW_NAMES, own_
 from ..plant.capacity import max_load_kg
 from ..plant.factory import PLANT_KINDS
 from ..pressure import P_MAX_MPA
+from ..studies.track import DEFAULT_WARMUP_CYCLES
 from ..trajectories import SCENARIOS
 from .options import OPTION_KEYS, controller_tables, is_controller
 
@@ -154,7 +155,7 @@ class Study:
     seed: int = 0
     n_samples: int = 1
     cycles: int = 3
-    warmup_cycles: int = 1
+    warmup_cycles: int = DEFAULT_WARMUP_CYCLES
     scenarios: tuple[str, ...] = ("sine-0.5hz",)
     controllers: tuple[str, ...] = PAPER_LAW_NAMES
     gains: str = "table3"
@@ -339,7 +340,7 @@ def _study_table(doc: Mapping[str, Any], source: str) -> dict[str, Any]:
                           f"{' or '.join(PLANTS)}")
     out["plant"] = plant
     for key, default, lo in (("seed", 0, 0), ("n_samples", 1, 1), ("cycles", 3, 1),
-                             ("warmup_cycles", 1, 0)):
+                             ("warmup_cycles", DEFAULT_WARMUP_CYCLES, 0)):
         v = st.get(key, default)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise ConfigError(f"{source}: study.{key} must be a whole number >= {lo}, "

@@ -1,0 +1,190 @@
+"""The figures of ``pamsim reproduce`` and ``pamsim track --plot``: time traces and bars.
+
+Every trace starts at t = 0, the start of the run; a warm-up (when one was asked for)
+is shaded and named on the time axis, so the reader sees where scoring starts. Each
+law's tracking error has its own row of panels, and each figure has one legend,
+outside the data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["STYLE", "LABELS", "plot_runs", "plot_traces", "plot_bars", "time_label", "plt",
+           "find", "figure_legend", "plain_log_axis"]
+
+#: Line styles of the paper's Figures 4-5 and 7-8: reference black, DFISMC dashed
+#: blue, DSMC dash-dot red; the laws that are not the paper's in other colours.
+STYLE = {"ref": dict(color="k", lw=1.1), "dfismc": dict(color="tab:blue", ls="--", lw=1.1),
+         "dsmc": dict(color="tab:red", ls="-.", lw=1.1),
+         "pi-smith": dict(color="tab:green", ls=":", lw=1.3),
+         "memoryless": dict(color="0.65", lw=0.9)}
+#: How a law is named in a legend.
+LABELS = {"dfismc": "DFISMC", "dsmc": "DSMC", "pi-smith": "PI-Smith", "ref": "reference"}
+
+
+def plt():
+    """matplotlib.pyplot on the Agg backend."""
+    import matplotlib  # heavy: kept off the import path of pamsim
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as pyplot  # heavy: kept off the import path of pamsim
+
+    return pyplot
+
+
+def find(rows: Sequence[Mapping[str, Any]], sid: str, controller: str,
+         load_kg: float) -> Mapping[str, Any]:
+    """The row of one scenario, law and load (KeyError if there is none)."""
+    for r in rows:
+        if r["scenario"] == sid and r["controller"] == controller and r["load_kg"] == load_kg:
+            return r
+    raise KeyError((sid, controller, load_kg))
+
+
+def time_label(warmup_s: float) -> str:
+    """The time axis' label: where t = 0 is and where scoring starts."""
+    if warmup_s > 0:
+        return f"time from the start of the run [s] (shaded: warm-up, scored from {warmup_s:g} s)"
+    return "time from the start of the run [s] (scored from t = 0)"
+
+
+def _cols(rec) -> Mapping[str, np.ndarray]:
+    return rec.columns if hasattr(rec, "columns") else rec
+
+
+def _shade(ax, warmup_s: float) -> None:
+    if warmup_s > 0:
+        ax.axvspan(0.0, warmup_s, color="0.92", lw=0)
+
+
+def figure_legend(fig, axes, ncol: int = 6) -> None:
+    """One legend for the figure, under its title, from the labelled lines of ``axes``."""
+    seen: dict[str, Any] = {}
+    for ax in np.ravel(axes):
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lab, h)
+    fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=ncol, fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, 0.965))
+
+
+def plain_log_axis(ax) -> None:
+    """A logarithmic y axis labelled with plain numbers (0.5, 1, 2, 5 ...)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: as plt()
+
+    ax.set_yscale("log")
+    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(fmt)
+    ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
+
+
+def _save(fig, path, top: float = 0.9, dpi: int = 100) -> None:
+    fig.tight_layout(rect=(0, 0, 1, top))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt().close(fig)
+
+
+def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str], path,
+                title: str, warmup_s: Mapping[str, float], laws: Sequence[str],
+                names: Mapping[str, str] | None = None, behind=None,
+                col_titles: bool = True) -> None:
+    """Angle (reference and every law) in the first row, then one row of tracking error
+    per law, a column per scenario; ``runs[sid][law]`` holds the run's ``t_s``,
+    ``ref_deg`` and ``y_deg``. ``behind[sid][law]``, if given, is a run drawn in grey
+    behind that law's error (the memoryless law beside a learning one)."""
+    pyplot = plt()
+    names = {**LABELS, **(names or {})}
+    scenarios = list(scenarios)
+    n = len(scenarios)
+    fig, axes = pyplot.subplots(1 + len(laws), n,
+                                figsize=(max(3.6 * n, 8.0), 1.7 * (2 + len(laws))),
+                                squeeze=False, sharex="col")
+    for j, sid in enumerate(scenarios):
+        ref = _cols(runs[sid][laws[0]])
+        axes[0, j].plot(ref["t_s"], ref["ref_deg"], label=names["ref"], **STYLE["ref"])
+        if col_titles:
+            axes[0, j].set_title(sid, fontsize=9)
+        for i, law in enumerate(laws, start=1):
+            c = _cols(runs[sid][law])
+            style = STYLE.get(law, {})
+            axes[0, j].plot(c["t_s"], c["y_deg"], label=names.get(law, law), **style)
+            if behind is not None and law in behind.get(sid, {}):
+                b = _cols(behind[sid][law])
+                axes[i, j].plot(b["t_s"], b["ref_deg"] - b["y_deg"], zorder=1,
+                                label="the same law, memoryless", **STYLE["memoryless"])
+            axes[i, j].plot(c["t_s"], c["ref_deg"] - c["y_deg"], label=names.get(law, law),
+                            zorder=2, **style)
+        for ax in axes[:, j]:
+            _shade(ax, warmup_s[sid])
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7)
+        axes[-1, j].set_xlabel(time_label(warmup_s[sid]) if j == 0 else "time [s]", fontsize=7)
+    axes[0, 0].set_ylabel("angle [deg]", fontsize=8)
+    for i, law in enumerate(laws, start=1):
+        axes[i, 0].set_ylabel(f"{names.get(law, law)}\nerror [deg]", fontsize=7)
+    for j in range(n):  # the laws' errors on one scale per scenario
+        for i in range(2, len(laws) + 1):
+            axes[i, j].sharey(axes[1, j])
+        axes[1, j].autoscale(axis="y")
+    fig.suptitle(title)
+    figure_legend(fig, axes)
+    _save(fig, path, top=0.93)
+
+
+def plot_runs(runs: Mapping[str, Any], path, title: str = "", warmup: int | None = None
+              ) -> None:
+    """One scenario (``pamsim track --plot``): angle and reference above, one row of
+    tracking error per run below."""
+    first = next(iter(runs.values()))
+    c = _cols(first)
+    if warmup is None:
+        warmup = int(getattr(first, "meta", {}).get("warmup_steps", 0))
+    ts = float(c["t_s"][1] - c["t_s"][0]) if len(c["t_s"]) > 1 else 0.0
+    names = {k: k.upper() for k in runs}
+    plot_traces({"run": runs}, ["run"], path, title, {"run": warmup * ts}, list(runs), names,
+                col_titles=False)
+
+
+def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str, dict]],
+              scenarios: Sequence[str], load_kg: float, metrics: Sequence[tuple[str, str]],
+              path, title: str, log: bool = False) -> None:
+    """Bars per scenario, one panel per metric. ``groups`` are (label, rows, law,
+    key prefix, bar keywords such as alpha and hatch): the value of a bar is
+    ``row[prefix + metric]`` of that law's row (``prefix`` ``"paper_"`` for the paper's
+    numbers; a group whose rows lack the metric is left out of that panel). One legend
+    under the panels."""
+    pyplot = plt()
+    scenarios = list(scenarios)
+    fig, axes = pyplot.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.2),
+                                squeeze=False)
+    x = np.arange(len(scenarios))
+    for ax, (metric, ylabel) in zip(axes[0], metrics, strict=True):
+        shown = [g for g in groups if g[3] + metric in find(g[1], scenarios[0], g[2], load_kg)]
+        width = 0.8 / len(shown)
+        for i, (label, rows, law, prefix, style) in enumerate(shown):
+            vals = [find(rows, s, law, load_kg)[prefix + metric] for s in scenarios]
+            ax.bar(x + (i - (len(shown) - 1) / 2) * width, vals, width,
+                   color=STYLE[law]["color"], label=label, edgecolor="k", linewidth=0.3,
+                   **style)
+        ax.set_xticks(x, list(scenarios), rotation=30, fontsize=8)
+        ax.set_ylabel(ylabel)
+        if log:
+            plain_log_axis(ax)
+        ax.grid(axis="y", alpha=0.3)
+    seen: dict[str, Any] = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lab, h)
+    fig.suptitle(title)
+    fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=4, fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    pyplot.close(fig)
