@@ -31,7 +31,7 @@ __all__ = ["PeriodicObserver", "bspline_weights", "guard_weight", "DEFAULT_BETA_
 DEFAULT_BETA_PERIODIC = 0.99
 #: Share of a cell's mean innovation added to the cell per cycle. On the design model
 #: the memory's error shrinks by |1 - learn| per cycle; with the plant's response R
-#: times the model's it is |1 - learn R|, and 0.7 keeps that at 0.3-0.67 over the
+#: times the model's it is |1 - learn R|, and 0.7 keeps that at 0.16-0.67 over the
 #: ratios measured open loop on the rig model (docs/derivation.md, section 5.3).
 DEFAULT_LEARN = 0.7
 #: Share of a cell forgotten at each rewrite: what the learning cannot follow decays.
@@ -160,11 +160,15 @@ class PeriodicObserver(DelayObserver):
         self._nacc = 0
         self._cell = -1  # the cell being swept
         self._fast = 0.0  # the guard's fast offset
-        self.guard = guard_weight(0, self.period)
+        self.guard = self._guard_weight(0)
 
     def _phase(self, j: int) -> float:
         ph = math.fmod(float(j), self.period)
         return ph + self.period if ph < 0.0 else ph
+
+    def _guard_weight(self, k: int) -> float:
+        """The first-cycle guard's weight at sample ``k`` (:func:`guard_weight`)."""
+        return guard_weight(k, self.period)
 
     def memory(self, j: int) -> float:
         """``M`` at sample ``j`` (any integer; taken modulo the period) [deg]."""
@@ -210,7 +214,7 @@ class PeriodicObserver(DelayObserver):
         self.offset = b * self.offset + (1.0 - b) * self._o1
         self._fast = GUARD_BETA * self._fast + (1.0 - GUARD_BETA) * innovation
         self._learn(k, innovation)
-        w = self.guard = guard_weight(k, self.period)
+        w = self.guard = self._guard_weight(k)
         g = 1.0 + self.theta
         base = (w * self._fast + (1.0 - w) * self.offset) + self._y0
         y_now = g * self._ym + base + self.memory(k + d)

@@ -2,10 +2,11 @@
 
 A grid over each law's two gains (DFISMC: alpha, K_I; DSMC: lambda, K_sw), every
 point run on the MuJoCo plant for every scenario with and without the 2.5 kg load
-(3 recorded cycles after the warm-up), scored by the mean RMSTE over those twelve
-runs. Ties within 1 % go to the lower chattering. ``pamsim tune`` repeats it and
-rewrites pamsim/data/tuned_gains.json, which ``pamsim reproduce`` and
-``pamsim track --gains retuned`` read.
+(ten cycles scored from the start, as the report scores), ranked by the mean RMSTE
+over those twelve runs; the laws are the default (learning) variant. Ties within 1 %
+go to the lower chattering. ``pamsim tune`` repeats it and rewrites
+pamsim/data/tuned_gains.json, which ``pamsim reproduce`` and ``pamsim track --gains
+retuned`` read.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from multiprocessing import get_context
 import numpy as np
 
 from ..progress import bar
-from ..trajectories import SCENARIOS
+from ..trajectories import DEFAULT_CYCLES, SCENARIOS
 from .track import LOADS_KG, TrackSpec, design_model, track
 
 __all__ = ["GRID", "SEARCH_SCENARIOS", "SEARCH_LOADS", "SEARCH_CYCLES", "search"]
@@ -28,13 +29,13 @@ GRID = {
 }
 SEARCH_SCENARIOS = tuple(SCENARIOS)
 SEARCH_LOADS = LOADS_KG
-SEARCH_CYCLES = 3
+SEARCH_CYCLES = DEFAULT_CYCLES
 
 
 def _score(args) -> dict:
     controller, gains, model, params = args
     runs = [track(TrackSpec(sid, controller, load, cycles=SEARCH_CYCLES, gains=gains,
-                            model=model, params=params)).document
+                            model=model, params=params, engine="auto")).document
             for sid in SEARCH_SCENARIOS for load in SEARCH_LOADS]
     return {"gains": gains, "rmste_deg": float(np.mean([r["rmste_deg"] for r in runs])),
             "chatter_mpa_s": float(np.mean([r["chatter_mpa_s"] for r in runs]))}

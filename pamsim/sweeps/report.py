@@ -312,9 +312,10 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
         p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
         if p is not None:
             figs[label] = p
+    scored = (f"{study.cycles} recorded cycles after {study.warmup_cycles} warm-up cycle(s)"
+              if study.warmup_cycles else f"{study.cycles} cycles scored from the start")
     lines = [f"Study `{study.name}` ({study.source}): {len(rows)} points, plant "
-             f"`{study.plant}`, {study.cycles} recorded cycles after {study.warmup_cycles} "
-             f"warm-up cycle(s), seed {study.seed}, sources "
+             f"`{study.plant}`, {scored}, seed {study.seed}, sources "
              f"{', '.join(sorted({str(r.get('code', '')) for r in rows})) or '-'} "
              f"(`pamsim.sweeps.points.code_version`)."]
     if command:
