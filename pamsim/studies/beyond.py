@@ -100,13 +100,15 @@ def _targets_md(rows) -> list[str]:
                      f"{'met' if got['dfismc'] >= need else 'missed'} | {got['dsmc']} of 12 |")
     misses = []
     for key, what, _ in LEARNING_TARGETS:
-        for ok, (sid, load), r in zip(per["dfismc"][key], per["dfismc"]["pairs"],
-                                      [find(rows, s, "dfismc", ld)
-                                       for s, ld in per["dfismc"]["pairs"]], strict=True):
+        got = []
+        for ok, (sid, load) in zip(per["dfismc"][key], per["dfismc"]["pairs"], strict=True):
+            r = find(rows, sid, "dfismc", load)
+            ratio = (r["rmste_last5_deg"] / r["memoryless_rmste_last5_deg"]
+                     if key.startswith("last5") else r["rmste_deg"] / r["memoryless_rmste_deg"])
             if not ok:
-                got = (r["rmste_last5_deg"] / r["memoryless_rmste_last5_deg"]
-                       if key.startswith("last5") else r["rmste_deg"] / r["memoryless_rmste_deg"])
-                misses.append(f"- {what}: {sid}, {load:g} kg ({got:.2f} x)")
+                got.append(f"{sid} {load:g} kg ({ratio:.2f} x)")
+        if got:
+            misses.append(f"- {what}: " + "; ".join(got))
     if misses:
         lines += ["", "DFISMC's rows that miss:", "", *misses]
     return lines

@@ -114,12 +114,25 @@ def _targets_md(rows, observer_rows=()) -> list[str]:
                          f"column) | {sum(o[key])} of {n} | - |")
     misses = []
     for key, _, _, what in TARGETS:
-        for ok, (sid, load) in zip(t[key], t["pairs"], strict=True):
-            if not ok:
-                misses.append(f"- {what}: {sid}, {load:g} kg")
+        rows_missed = [_miss(rows, key, sid, load)
+                       for ok, (sid, load) in zip(t[key], t["pairs"], strict=True) if not ok]
+        if rows_missed:
+            misses.append(f"- {what}: " + "; ".join(rows_missed))
     if misses:
         lines += ["", "Rows that miss:", ""] + misses
     return lines
+
+
+def _miss(rows, key: str, sid: str, load: float) -> str:
+    """One missed row with the figures behind the miss."""
+    f, s = find(rows, sid, "dfismc", load), find(rows, sid, "dsmc", load)
+    if key in ("rmste_le_2x_paper", "rmste_le_1_5x_paper"):
+        why = f"{f['rmste_deg'] / f['paper_rmste_deg']:.2f} x"
+    elif key == "rmste_le_dsmc":
+        why = f"{f['rmste_deg']:.2f} against {s['rmste_deg']:.2f} deg"
+    else:
+        why = f"{f['chatter_mpa_s']:.2f} against {s['chatter_mpa_s']:.2f} MPa/s"
+    return f"{sid} {load:g} kg ({why})"
 
 
 def _header(meta: Mapping[str, Any]) -> list[str]:
