@@ -178,8 +178,8 @@ def test_sizes_are_counted_from_the_spec_and_refused_before_any_work(tmp_path, g
     assert time.perf_counter() - t0 < 30  # counted, not expanded
     out = pamsim(["sweep", small, "--check"], tmp_path)
     assert out.returncode == 0
-    # 2 cycles and the default warm-up cycle of 2 s each, at 5 ms: 1,200 periods a point
-    assert "valid; 2 points, 2,400 control periods, under 1 s with 2 worker(s)" in out.stdout
+    # 2 cycles of 2 s each and no warm-up (the default), at 5 ms: 800 periods a point
+    assert "valid; 2 points, 1,600 control periods, under 1 s with 2 worker(s)" in out.stdout
     assert not (tmp_path / "m").exists() and not (tmp_path / "c").exists()
 
 

@@ -133,7 +133,7 @@ def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native,
     from pamsim.sweeps import runner
     from pamsim.sweeps.points import Point
 
-    assert {s.engine for s in reproduce._specs(PAPER_MODEL, 1, 0, None)} == {"auto"}
+    assert {s.engine for _, s in reproduce._specs(PAPER_MODEL, 1, 0, None)} == {"auto"}
     seen = []
     real_track = runner.track
     monkeypatch.setattr(runner, "track", lambda spec: seen.append(real_track(spec)) or seen[-1])

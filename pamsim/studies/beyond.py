@@ -19,7 +19,17 @@ import numpy as np
 from ..laws import BASELINE_NAMES
 from ..metrics import LAST_CYCLES
 from ..trajectories import SCENARIOS
-from .figures import LABELS, STYLE, figure_legend, find, plain_log_axis, plot_traces, plt
+from .figures import (
+    LABELS,
+    STYLE,
+    figure_legend,
+    find,
+    margins,
+    plain_log_axis,
+    plot_traces,
+    plt,
+    save,
+)
 from .track import LOADS_KG
 
 __all__ = ["FIGURES", "LEARNING_TARGETS", "MEMORYLESS", "beyond_rows", "learning_targets",
@@ -172,10 +182,8 @@ def plot_curves(rows: Sequence[Mapping[str, Any]], path, warmup_cycles: int = 0)
         ax.set_xlabel(f"cycle ({first})" if ax is axes[-1, 0] else "cycle", fontsize=7)
     fig.suptitle("Learning curves: RMSTE of each recorded cycle")
     figure_legend(fig, axes, ncol=5)
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    pyplot.close(fig)
+    margins(fig, left=0.75, bottom=0.5, top=0.95, hspace=0.35, wspace=0.25)
+    save(fig, path)
 
 
 def figures(rows, cols, warm_s: Mapping[str, float], img: Path, warmup_cycles: int = 0) -> None:

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["STYLE", "LABELS", "plot_runs", "plot_traces", "plot_bars", "time_label", "plt",
-           "find", "figure_legend", "plain_log_axis"]
+           "find", "figure_legend", "plain_log_axis", "margins", "save", "decimated",
+           "MAX_POINTS"]
 
 #: Line styles of the paper's Figures 4-5 and 7-8: reference black, DFISMC dashed
 #: blue, DSMC dash-dot red; the laws that are not the paper's in other colours.
@@ -53,8 +54,20 @@ def time_label(warmup_s: float) -> str:
     return "time from the start of the run [s] (scored from t = 0)"
 
 
+#: Most points drawn per trace: a panel is a few hundred pixels wide, and a long dashed
+#: trace of every sample costs seconds to render.
+MAX_POINTS = 2500
+
+
+def decimated(rec) -> Mapping[str, np.ndarray]:
+    """A run's ``t_s``, ``ref_deg`` and ``y_deg`` with at most :data:`MAX_POINTS` samples."""
+    return _cols(rec)
+
+
 def _cols(rec) -> Mapping[str, np.ndarray]:
-    return rec.columns if hasattr(rec, "columns") else rec
+    c = rec.columns if hasattr(rec, "columns") else rec
+    step = max(1, -(-len(c["t_s"]) // MAX_POINTS))
+    return {k: c[k][::step] for k in ("t_s", "ref_deg", "y_deg")} if step > 1 else c
 
 
 def _shade(ax, warmup_s: float) -> None:
@@ -83,8 +96,17 @@ def plain_log_axis(ax) -> None:
     ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
 
 
-def _save(fig, path, top: float = 0.9, dpi: int = 100) -> None:
-    fig.tight_layout(rect=(0, 0, 1, top))
+def margins(fig, left: float = 0.8, right: float = 0.15, bottom: float = 0.55,
+            top: float = 0.95, hspace: float = 0.3, wspace: float = 0.22) -> None:
+    """Fixed margins in inches (a tight layout costs seconds on a figure of many long
+    traces)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=hspace, wspace=wspace)
+
+
+def save(fig, path, dpi: int = 100) -> None:
+    """Write the figure (its folder made if needed) and close it."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     plt().close(fig)
@@ -119,7 +141,7 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
                 axes[i, j].plot(b["t_s"], b["ref_deg"] - b["y_deg"], zorder=1,
                                 label="the same law, memoryless", **STYLE["memoryless"])
             axes[i, j].plot(c["t_s"], c["ref_deg"] - c["y_deg"], label=names.get(law, law),
-                            zorder=2, **style)
+                            zorder=2, **{**style, "ls": "-", "lw": 0.9})
         for ax in axes[:, j]:
             _shade(ax, warmup_s[sid])
             ax.grid(alpha=0.3)
@@ -134,7 +156,8 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
         axes[1, j].autoscale(axis="y")
     fig.suptitle(title)
     figure_legend(fig, axes)
-    _save(fig, path, top=0.93)
+    margins(fig, left=0.85, bottom=0.55, top=0.95)
+    save(fig, path)
 
 
 def plot_runs(runs: Mapping[str, Any], path, title: str = "", warmup: int | None = None
@@ -184,7 +207,5 @@ def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str,
     fig.suptitle(title)
     fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=4, fontsize=8,
                frameon=False)
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    pyplot.close(fig)
+    margins(fig, left=0.75, bottom=1.25, top=0.5, wspace=0.2)
+    save(fig, path)

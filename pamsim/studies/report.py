@@ -137,7 +137,8 @@ def _miss(rows, key: str, sid: str, load: float) -> str:
 
 def _header(meta: Mapping[str, Any]) -> list[str]:
     w = meta["warmup_cycles"]
-    cycles = f"{meta['cycles']} cycles" + ("" if meta["cycles"] == 10 else " (the paper: ten)")
+    cycles = (f"{meta['cycles']} cycle{'s' if meta['cycles'] != 1 else ''}"
+              + ("" if meta["cycles"] == 10 else " (the paper: ten)"))
     protocol = (f"Each run starts at rest at 0 deg and is scored over {cycles} from the "
                 "start, as the paper recorded \"ten cycles from the start time of the "
                 "experiment\" (Section 4.1)." if w == 0 else

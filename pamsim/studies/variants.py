@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..trajectories import SCENARIOS
-from .figures import STYLE, find, plot_bars, plt, time_label
+from .figures import STYLE, decimated, find, margins, plot_bars, plt, save, time_label
 from .track import LOADS_KG
 
 __all__ = ["COLUMNS", "FIGURES", "markdown", "figures", "plot_errors"]
@@ -80,7 +80,7 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
                                 squeeze=False, sharex="col", sharey="row")
     for i, (label, role, law) in enumerate(_ERROR_ROWS):
         for j, sid in enumerate(SCENARIOS):
-            c = cols[role][load][sid][law]
+            c = decimated(cols[role][load][sid][law])
             ax = axes[i, j]
             style = {**STYLE[law], "ls": "-", "lw": 0.8}
             ax.plot(c["t_s"], c["ref_deg"] - c["y_deg"], **style)
@@ -95,10 +95,8 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
         axes[-1, j].set_xlabel(time_label(warm_s[list(SCENARIOS)[j]]) if j == 0 else "time [s]",
                                fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    pyplot.close(fig)
+    margins(fig, left=0.85, bottom=0.5, top=0.55, hspace=0.25, wspace=0.12)
+    save(fig, path, dpi=90)
 
 
 def figures(rows, cols, warm_s: Mapping[str, float], img: Path) -> None:
