@@ -247,15 +247,19 @@ def test_initial_dependencies_are_what_the_fmu_does(built):
     changed = {"a1": -1.8, "a2": 0.82, "b1": 0.09, "b2": 0.085, "d": 3, "ts": 0.01,
                "alpha": 0.5, "K_I": 0.05, "memory": 0.5, "u_min": -0.5, "u_max": 0.6,
                "P0": 0.3, "variant": 1, "reach": 0.5, "beta": 0.5, "predictor": 1,
-               "period": 2.0, "learn": 0.8}
+               "period": 2.0, "learn": 0.8, "disturbance_observer": False}
+    # a parameter that only some variants take is changed from a base that takes it
+    context = {"disturbance_observer": {"variant": 0}}
     import fmpy
 
     params = {v.name for v in fmpy.read_model_description(str(path)).modelVariables
               if v.causality == "parameter"}
     assert set(changed) == params  # a new parameter needs a value here and its dependencies
     for param, value in changed.items():
-        now = _initial_outputs(path, {param: value})
-        moved = {n for n in base if now[n] != base[n]}
+        start = context.get(param, {})
+        before = _initial_outputs(path, start) if start else base
+        now = _initial_outputs(path, {**start, param: value})
+        moved = {n for n in before if now[n] != before[n]}
         said = {n for n, names in deps.items() if param in names}
         assert moved == said, (param, moved, said)
 
