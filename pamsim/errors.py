@@ -5,7 +5,14 @@ from __future__ import annotations
 from controllers import MeasurementError, ParameterError
 
 __all__ = ["PamsimError", "ConfigError", "DataError", "PhysicsError", "SafetyStop",
-           "ParameterError", "MeasurementError", "as_float"]
+           "ParameterError", "MeasurementError", "as_float", "shown", "shorten",
+           "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
+
+#: Longest value a message shows [characters]: a longer one is cut, with its size.
+MAX_SHOWN_CHARS = 80
+#: Longest message line the command line prints [characters] (a screenful); the middle
+#: of a longer one is left out.
+MAX_MESSAGE_CHARS = 2000
 
 
 class PamsimError(Exception):
@@ -28,13 +35,39 @@ class SafetyStop(PamsimError, RuntimeError):
     """The safety layer vented the actuator and stopped the loop."""
 
 
+def shown(value, limit: int = MAX_SHOWN_CHARS) -> str:
+    """``repr(value)``, cut to about ``limit`` characters with its size said: a plant
+    parameter of ten million elements is named, not printed.
+
+    >>> shown(list(range(100000)))[-28:]
+    '... (a list of 100000 items)'
+    """
+    if isinstance(value, (list, tuple, dict, set, str, bytes)) and len(value) > limit:
+        head = repr(value[:limit] if isinstance(value, (list, tuple, str, bytes))
+                    else type(value)(list(value)[:limit]))
+        return (f"{head[:limit - 10]}... (a {type(value).__name__} of {len(value)} "
+                f"{'characters' if isinstance(value, str) else 'items'})")
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 256:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 10]}... ({len(text)} characters)"
+
+
+def shorten(text: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``text``, or its start and end around ``[... N characters left out ...]``."""
+    if len(text) <= limit:
+        return text
+    keep = (limit - 40) // 2
+    return f"{text[:keep]} [... {len(text) - 2 * keep} characters left out ...] {text[-keep:]}"
+
+
 def as_float(name: str, value, unit: str = "") -> float:
     """``float(value)``, or ConfigError naming ``name`` if it is not a finite number."""
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         x = float("nan")
     if x != x or x in (float("inf"), float("-inf")):
         suffix = f" {unit}" if unit else ""
-        raise ConfigError(f"{name} must be a finite number{suffix}, got {value!r}")
+        raise ConfigError(f"{name} must be a finite number{suffix}, got {shown(value)}")
     return x

@@ -5,8 +5,10 @@ API (``run(args)``); the domain modules know nothing of the command line. Every
 error ends the command with one line on stderr, never a traceback: exit code 2
 for input that was refused (a value, a file, a path, a missing driver), 1 for a
 run that started and failed, 3 for a rig run the safety layer stopped, 130 for
-Ctrl-C. Anything else is a bug, reported as an internal error with exit code 1
-(``PAMSIM_DEBUG=1`` shows its traceback).
+Ctrl-C, 143 and 129 for SIGTERM and SIGHUP (handled like Ctrl-C,
+:mod:`pamsim.signals`). An option that takes a value may be given once. Anything
+else is a bug, reported as an internal error with exit code 1 (``PAMSIM_DEBUG=1``
+shows its traceback).
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from ..errors import PamsimError
+from ..errors import PamsimError, shorten
+from ..signals import Terminated, exit_code, signal_name
 from . import bench, doctor, fmu, identify, plant, reproduce, rig, studies, sweep, track, view
 
 __all__ = ["main", "build_parser", "COMMANDS", "EXIT_REFUSED", "EXIT_FAILED",
@@ -41,22 +44,38 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMANDS:
         module.register(sub)
+    _refuse_repeats(parser)
     return parser
+
+
+class _StoreOnce(argparse._StoreAction):
+    """``store``, refusing a second value: ``--cycles 1 --cycles 2`` is an error, not a
+    silent win of the last one."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        given = namespace.__dict__.setdefault("_pamsim_given", set())
+        if option_string is not None and self.dest in given:
+            parser.error(f"{option_string} given twice ({getattr(namespace, self.dest)!r} "
+                         f"and {values!r}); give it once")
+        given.add(self.dest)
+        super().__call__(parser, namespace, values, option_string)
+
+
+def _refuse_repeats(parser: argparse.ArgumentParser) -> None:
+    """Every option of ``parser`` and its subcommands that stores one value refuses a
+    second one (flags without a value and repeatable options are left alone)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in {id(p): p for p in action.choices.values()}.values():
+                _refuse_repeats(child)
+        elif type(action) is argparse._StoreAction and action.option_strings:
+            action.__class__ = _StoreOnce
 
 
 def _where(exc: BaseException) -> str:
     """``file.py:line`` of the innermost frame of an exception."""
     tb = traceback.extract_tb(exc.__traceback__)
     return f"{Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else "?"
-
-
-def _silence_stdout() -> None:
-    """After a broken pipe (``pamsim ... | head``), send what is left to /dev/null."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
-        pass
 
 
 def _name(args) -> str:
@@ -66,48 +85,52 @@ def _name(args) -> str:
     return f"pamsim {args.command}" + (f" {sub}" if sub else "")
 
 
+def _say(name: str, text) -> None:
+    """One line on stderr; a message longer than a screenful is shortened in the middle
+    (a value of ten million elements must not make a 70 MB line)."""
+    line = " ".join(str(text).splitlines())
+    print(f"{name}: {shorten(line)}", file=sys.stderr)
+
+
 def _run(args) -> int:
     name = _name(args)
     try:
         rc = int(args.func(args) or 0)
         sys.stdout.flush()
         return rc
-    except KeyboardInterrupt:
-        print(f"{name}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except BrokenPipeError:
-        _silence_stdout()
-        return EXIT_FAILED
+    except KeyboardInterrupt as exc:  # Ctrl-C, and SIGTERM or SIGHUP (Terminated)
+        how = (f"terminated by {signal_name(exc.signum)}" if isinstance(exc, Terminated)
+               else "interrupted")
+        _say(name, how)
+        return exit_code(exc)
     except ValueError as exc:  # ConfigError, DataError and the laws' ParameterError
-        print(f"{name}: error: {exc}", file=sys.stderr)
+        _say(name, f"error: {exc}")
         return EXIT_REFUSED
     except PamsimError as exc:  # the run kinds: PhysicsError, FMUError, FMUBuildError...
-        print(f"{name}: error: {exc}", file=sys.stderr)
+        _say(name, f"error: {exc}")
         return EXIT_FAILED
     except ImportError as exc:  # a package pamsim needs is missing or broken
-        print(f"{name}: error: {exc}: pamsim's installation is incomplete; reinstall it "
-              f"(pip install --force-reinstall pamsim) and see `pamsim doctor`",
-              file=sys.stderr)
+        _say(name, f"error: {exc}: pamsim's installation is incomplete; reinstall it "
+                   f"(pip install --force-reinstall pamsim) and see `pamsim doctor`")
         return EXIT_REFUSED
     except MemoryError:
-        print(f"{name}: error: out of memory; make the run smaller", file=sys.stderr)
+        _say(name, "error: out of memory; make the run smaller")
         return EXIT_FAILED
     except OSError as exc:  # the disk or the system refused during the run
         target = f" ({exc.filename})" if exc.filename else ""
-        print(f"{name}: error: {exc.strerror or exc}{target}", file=sys.stderr)
+        _say(name, f"error: {exc.strerror or exc}{target}")
         return EXIT_FAILED
     except Exception as exc:  # noqa: BLE001 - the last resort: a bug, not a traceback
         if os.environ.get("PAMSIM_DEBUG"):
             raise
-        print(f"{name}: internal error: {type(exc).__name__}: {exc} (at {_where(exc)}). "
-              f"This is a bug in pamsim; please report it with the command line and the "
-              f"output of `pamsim doctor` (PAMSIM_DEBUG=1 shows the traceback)",
-              file=sys.stderr)
+        _say(name, f"internal error: {type(exc).__name__}: {exc} (at {_where(exc)}). "
+                   f"This is a bug in pamsim; please report it with the command line and "
+                   f"the output of `pamsim doctor` (PAMSIM_DEBUG=1 shows the traceback)")
         return EXIT_FAILED
 def _one_line_warning(command: str):
     """Warnings (a foreign FMU's validator remarks...) as one line on stderr."""
     def show(message, category, filename, lineno, file=None, line=None):
-        print(f"pamsim {command}: warning: {message}", file=sys.stderr)
+        _say(f"pamsim {command}", f"warning: {message}")
     return show
 
 
