@@ -10,18 +10,22 @@ writes to test a folder is removed at once.
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
+import stat
 import tempfile
+import tomllib
 from pathlib import Path
 
 from controllers import PAPER_TS
 
 from .errors import ConfigError
 
-__all__ = ["output_file", "output_dir", "input_file", "finite_float", "nonnegative_int",
-           "check_run_length",
-           "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S"]
+__all__ = ["output_file", "output_dir", "input_file", "read_toml", "finite_float",
+           "nonnegative_int", "check_run_length", "check_workers", "cores", "check_name",
+           "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
+           "MAX_TOML_BYTES"]
 
 #: File name endings matplotlib writes as images; a figure path must end in one.
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
@@ -31,10 +35,46 @@ MAX_RUN_S = 3600.0
 #: Most control periods in one run: an hour at the paper's 5 ms. A run's record
 #: keeps every period in memory (a few hundred bytes each).
 MAX_RUN_STEPS = int(round(MAX_RUN_S / PAPER_TS))
+#: Most worker processes a command starts per core of the machine: each is a process
+#: of its own with a plant in memory (about 150 MB with MuJoCo), and the runs are
+#: bound by the processor, so more than a few per core only add load.
+MAX_WORKERS_PER_CORE = 4
+#: Largest TOML file (a rig configuration, a study spec, plant parameters) read
+#: [bytes]: written by hand or by pamsim, they are a few kB; a larger one is not one
+#: of them, and parsing it would take the memory of its every value.
+MAX_TOML_BYTES = 1_000_000
 
 
 def _where(what: str, path) -> str:
     return f"{what} {str(path)!r}"
+
+
+def _limit(folder: Path, name: str, default: int) -> int:
+    try:
+        return int(os.pathconf(folder, name))
+    except (OSError, ValueError):
+        return default
+
+
+def check_name(path, what: str) -> Path:
+    """ConfigError if a part of ``path`` is longer than its file system allows (255
+    bytes on most) or the whole of it longer than the system's path limit."""
+    path = Path(path)
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    folder = p if p.is_dir() else p.parent
+    name_max = _limit(folder, "PC_NAME_MAX", 255)
+    for part in path.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise ConfigError(f"{what}: the name {part[:40]!r}... is {len(part)} characters "
+                              f"long; the file system of {str(folder)!r} allows "
+                              f"{name_max}")
+    path_max = _limit(folder, "PC_PATH_MAX", 4096)
+    if len(os.fsencode(str(path.absolute()))) >= path_max:
+        raise ConfigError(f"{what}: the path is {len(str(path.absolute()))} characters "
+                          f"long; this system allows {path_max - 1}")
+    return path
 
 
 def _probe_dir(folder: Path, what: str, shown) -> None:
@@ -70,7 +110,7 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> 
     >>> output_file("out/fig.png", "--plot", suffixes=IMAGE_SUFFIXES).name
     'fig.png'
     """
-    path = Path(path)
+    path = check_name(path, what)
     if path.is_dir():
         raise ConfigError(f"{_where(what, path)} is a folder; give a file name, e.g. "
                           f"{str(path / ('run' + (suffixes[0] if suffixes else '.out')))!r}")
@@ -90,20 +130,42 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> 
 
 def output_dir(path, what: str) -> Path:
     """Check that ``path`` is, or can be made, a folder that can be written in."""
-    path = Path(path)
+    path = check_name(path, what)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{_where(what, path)} is a file; expected a folder")
     _probe_dir(path, what, path)
     return path
 
 
-def input_file(path, what: str, *, writable: bool = False) -> Path:
-    """Check that ``path`` is a file that can be read (and written, if asked)."""
-    path = Path(path)
-    if path.is_dir():
+_KINDS = ((stat.S_ISFIFO, "a named pipe (fifo)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def input_file(path, what: str, *, writable: bool = False,
+               max_bytes: int | None = None) -> Path:
+    """Check that ``path`` is a regular file that can be read (and written, if asked),
+    of at most ``max_bytes`` when given. A fifo or a device is refused before it is
+    opened (reading one would block, or never end)."""
+    path = check_name(path, what)
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise ConfigError(f"{_where(what, path)} does not exist") from None
+    except OSError as exc:
+        if exc.errno == errno.ENOTDIR:
+            raise ConfigError(f"{_where(what, path)} does not exist (a part of it is a "
+                              f"file)") from None
+        raise ConfigError(f"{_where(what, path)} cannot be read: "
+                          f"{exc.strerror or exc}") from None
+    if stat.S_ISDIR(mode):
         raise ConfigError(f"{_where(what, path)} is a folder; expected a file")
-    if not path.exists():
-        raise ConfigError(f"{_where(what, path)} does not exist")
+    for test, kind in _KINDS:
+        if test(mode):
+            raise ConfigError(f"{_where(what, path)} is {kind}, not a regular file")
+    size = path.stat().st_size
+    if max_bytes is not None and size > max_bytes:
+        raise ConfigError(f"{_where(what, path)} is {size:,} bytes; a file of this kind "
+                          f"is at most {max_bytes:,} bytes")
     try:
         with path.open("r+b" if writable else "rb"):
             pass
@@ -112,6 +174,46 @@ def input_file(path, what: str, *, writable: bool = False) -> Path:
         raise ConfigError(f"{_where(what, path)} cannot be {verb}: "
                           f"{exc.strerror or exc}") from None
     return path
+
+
+def read_toml(path, what: str) -> dict:
+    """The TOML document of ``path`` (checked by :func:`input_file`, at most
+    :data:`MAX_TOML_BYTES`); a byte-order mark at its start is fine. ConfigError naming
+    the file for anything else: not UTF-8, not TOML (with the line)."""
+    path = input_file(path, what, max_bytes=MAX_TOML_BYTES)
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{_where(what, path)} is not UTF-8 text (byte {exc.start}): is "
+                          f"it a TOML file?") from None
+    except OSError as exc:
+        raise ConfigError(f"{_where(what, path)} cannot be read: "
+                          f"{exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{_where(what, path)} is not valid TOML: {exc}") from None
+
+
+def cores() -> int:
+    """The processor cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def check_workers(n, what: str = "--workers") -> int:
+    """``n`` if it is a number of worker processes this machine can take: 1 to
+    :data:`MAX_WORKERS_PER_CORE` per core; ConfigError naming ``what`` otherwise."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"{what} must be a whole number >= 1, got {n!r}")
+    limit = MAX_WORKERS_PER_CORE * cores()
+    if n > limit:
+        raise ConfigError(f"{what} {n} is more than this machine takes: at most "
+                          f"{MAX_WORKERS_PER_CORE} worker processes per core, {limit} on "
+                          f"its {cores()} core(s)")
+    return n
 
 
 def finite_float(text: str) -> float:

@@ -3,22 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import input_file, output_dir
+from ..checks import check_workers, finite_float, input_file, output_dir
 from ..docblocks import read_block
 from ..errors import ConfigError
+from ..locks import FolderLock
 from ..sweeps.executors import EXECUTORS, StudyResult, run_study
-from ..sweeps.plan import CONFIRM_POINTS, check_plan, plan
+from ..sweeps.plan import CONFIRM_POINTS, MIN_TIMEOUT_S, TIMEOUT_FACTOR, check_plan, plan
 from ..sweeps.points import expand
 from ..sweeps.report import REPORT_BLOCK, md_table, write_report
-from ..sweeps.runner import check_controllers
+from ..sweeps.runner import FAILED_STATUSES, check_controllers
 from ..sweeps.spec import load_spec
-from ..sweeps.store import POINTS_FILE, read_points
+from ..sweeps.store import POINTS_FILE, parse_row, read_store
 from .common import add_plant_params_arg, plant_params
 
 __all__ = ["register", "run"]
@@ -29,21 +29,50 @@ def _say(msg: str) -> None:
 
 
 def _report_rows(study, out: Path, params) -> StudyResult:
-    """The rows of ``out/points.csv`` that belong to this study (``--report-only``)."""
+    """The rows of ``out/points.csv`` of this study's points, one per point in point
+    order (``--report-only``); damaged lines and points not run yet are said."""
     path = out / POINTS_FILE
     if not path.is_file():
         raise ConfigError(f"--report-only: no {path} to report on; run the study first "
                           f"(without --report-only)")
-    keys = {p.key for p in expand(study, base_params=params)}
-    try:
-        rows = [r for r in read_points(path) if r["key"] in keys]
-    except (StopIteration, ValueError, KeyError, csv.Error) as exc:
-        raise ConfigError(f"--report-only: {path} is not a points file of pamsim sweep "
-                          f"({type(exc).__name__}: {exc})") from None
+    header, stored, problems = read_store(path)
+    if header != study.columns():
+        raise ConfigError(f"--report-only: {path} is not a points file of this study (its "
+                          f"columns differ); run the study")
+    for problem in problems:
+        _say(f"warning: {problem}; its point is left out until the study runs again")
+    rows, missing = [], []
+    for p in expand(study, base_params=params):
+        if p.key in stored:
+            r = parse_row(stored[p.key])
+            r["index"] = p.index
+            rows.append(r)
+        else:
+            missing.append(p.index)
     if not rows:
         raise ConfigError(f"--report-only: {path} has no point of this study (its points "
                           f"are of another study or of other sources); run the study")
+    if missing:
+        _say(f"warning: {len(missing)} of {len(rows) + len(missing)} points are not in "
+             f"{path} (point {', '.join(map(str, missing[:5]))}"
+             f"{', ...' if len(missing) > 5 else ''}); the report covers the "
+             f"{len(rows)} that are: run the study to complete it")
     return StudyResult(rows, 0, len(rows), path)
+
+
+def _failures(rows) -> int:
+    """Say which points failed and why; their number."""
+    failed = [r for r in rows if r["status"] in FAILED_STATUSES]
+    if failed:
+        kinds = ", ".join(f"{n} {k.replace('_', ' ')}" for k in FAILED_STATUSES
+                          if (n := sum(r["status"] == k for r in failed)))
+        _say(f"{len(failed)} of {len(rows)} point(s) failed ({kinds}):")
+        for r in failed[:10]:
+            _say(f"  point {r['index']} ({r['controller']}, {r['scenario']}) "
+                 f"{r['status'].replace('_', ' ')}: {r['error']}")
+        if len(failed) > 10:
+            _say(f"  ... and {len(failed) - 10} more (points.csv has every one)")
+    return len(failed)
 
 
 def _check_outputs(args, out: Path, study) -> None:
@@ -61,8 +90,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("sweeps") / study.name
     if args.scheduler and args.executor != "dask":
         raise ConfigError(f"--scheduler {args.scheduler!r} needs --executor dask")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None:
+        check_workers(args.workers)
+    if args.timeout is not None and not args.timeout > 0:
+        raise ConfigError(f"--timeout must be > 0 s, got {args.timeout!r}")
     if args.report_only and (args.check or args.retry_failed):
         raise ConfigError(f"--report-only writes the report of the points already run; "
                           f"{'--check' if args.check else '--retry-failed'} does not go "
@@ -77,14 +108,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"{study.source}: valid; {size.line()}")
         return 0
     _check_outputs(args, out, study)
+    if not args.report_only:
+        check_plan(study, size, yes=args.yes)
+    with FolderLock(out, "--out", notes=_say):  # one run (or report) at a time
+        return _run_locked(args, study, out, params, size)
+
+
+def _run_locked(args, study, out: Path, params, size) -> int:
     if args.report_only:
         result = _report_rows(study, out, params)
     else:
-        check_plan(study, size, yes=args.yes)
         _say(f"planned: {size.line()}")
         result = run_study(study, out, executor=args.executor, workers=args.workers,
                            scheduler=args.scheduler, retry_failed=args.retry_failed,
-                           progress=_say, base_params=params)
+                           progress=_say, base_params=params, timeout_s=args.timeout)
     command = "pamsim sweep " + " ".join(
         [str(args.spec), "--out", str(out)]
         + (["--fig-dir", str(args.fig_dir)] if args.fig_dir else [])
@@ -93,10 +130,7 @@ def run(args: argparse.Namespace) -> int:
                        command=command)
     print(md_table(rep["summary"]))
     _say(f"{result.computed} points run, {result.skipped} reused; results in {result.path}")
-    if result.rows and all(r["status"] == "error" for r in result.rows):
-        _say(f"every point failed; first: {result.rows[0]['error']}")
-        return 1
-    return 0
+    return 1 if _failures(result.rows) else 0
 
 
 def register(sub) -> None:
@@ -118,7 +152,12 @@ def register(sub) -> None:
                    help="replace the study's sweep-report block in this markdown file")
     add_plant_params_arg(p)
     p.add_argument("--retry-failed", action="store_true",
-                   help="run again the points recorded as errors")
+                   help="run again the points recorded as failed (error, timed_out); "
+                        "crashed points run again on every resume")
+    p.add_argument("--timeout", type=finite_float, metavar="S",
+                   help=f"a point's time limit with the local executor [s] (default "
+                        f"{TIMEOUT_FACTOR:g} x its estimated time, at least "
+                        f"{MIN_TIMEOUT_S:g} s); a point over it is timed_out")
     p.add_argument("--check", action="store_true",
                    help="validate the spec, print the number of points and stop")
     p.add_argument("--report-only", action="store_true",

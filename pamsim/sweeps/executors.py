@@ -6,18 +6,29 @@ import os
 import socket
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
+from controllers import PAPER_TS
+
+from ..checks import check_workers
 from ..errors import ConfigError
+from ..locks import FolderLock
 from ..progress import bar
-from .plan import check_plan, plan
+from ..trajectories import scenario
+from ..workers import WorkerPool
+from .plan import check_plan, plan, point_timeout_s
 from .points import Point, expand
-from .runner import check_controllers, point_row, run_point
+from .runner import (
+    FAILED_STATUSES,
+    RESUMED_STATUSES,
+    check_controllers,
+    point_row,
+    run_point,
+    say_native,
+)
 from .spec import Study, load_spec
 from .store import POINTS_FILE, PointLog, fmt_cell, parse_row
 
@@ -40,18 +51,27 @@ class StudyResult:
     path: Path
 
 
-def _local(points, runner, workers):
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"))
-    try:
-        futures = {pool.submit(runner, p): p for p in points}
-        for fut in as_completed(futures):
-            p = futures[fut]
-            try:
-                yield p, fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. a worker process that died
-                yield p, {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+def _periods(p: Point) -> int:
+    return scenario(p.scenario).steps(PAPER_TS, p.cycles + p.warmup_cycles)
+
+
+def _local(points, runner, workers, timeout_s):
+    """Points in worker processes; a worker that dies or hangs costs its point only."""
+    def limit(p: Point) -> float:
+        return timeout_s if timeout_s is not None else point_timeout_s(p.plant, _periods(p))
+
+    with WorkerPool(min(workers, max(len(points), 1))) as pool:
+        for i, out in pool.imap_unordered(runner, points, timeout_s=limit):
+            if out.status == "done":
+                yield points[i], out.value
+            elif out.status == "raised":
+                if not isinstance(out.error, Exception):
+                    raise out.error  # KeyboardInterrupt raised by a runner
+                yield points[i], {"status": "error",
+                                  "error": f"{type(out.error).__name__}: {out.error}"}
+            else:
+                yield points[i], {"status": out.status,
+                                  "error": f"its worker process {out.detail}"}
 
 
 def _serial(points, runner):
@@ -118,11 +138,11 @@ def _dask(points, runner, workers, scheduler, processes=True):
             cluster.close()
 
 
-def _stream(executor, points, runner, workers, scheduler, dask_processes):
+def _stream(executor, points, runner, workers, scheduler, dask_processes, timeout_s):
     if executor == "serial":
         return _serial(points, runner)
     if executor == "local":
-        return _local(points, runner, workers)
+        return _local(points, runner, workers, timeout_s)
     return _dask(points, runner, workers, scheduler, dask_processes)
 
 
@@ -131,7 +151,7 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
               runner: Callable[[Point], dict] | None = None, retry_failed: bool = False,
               points: Sequence[Point] | None = None, dask_processes: bool = True,
               progress: Callable[[str], None] | None = None, bar_enabled: bool = True,
-              base_params=None) -> StudyResult:
+              base_params=None, timeout_s: float | None = None) -> StudyResult:
     """Run the points of ``study`` that ``out/points.csv`` does not have yet.
 
     Parameters
@@ -139,33 +159,37 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     study : Study or path
         A validated study, or the path of its TOML spec (:func:`~.spec.load_spec`).
     out : path
-        Folder of ``points.csv`` (created); a study run again on it resumes.
+        Folder of ``points.csv`` (created); a study run again on it resumes. The
+        folder is locked while the study runs (:class:`pamsim.locks.FolderLock`).
     executor : str
-        ``"local"`` (process pool, fork), ``"dask"`` (``scheduler`` address, or a
-        LocalCluster on 127.0.0.1 with ``workers`` workers and no dashboard) or
-        ``"serial"`` (this process, for debugging).
+        ``"local"`` (worker processes that survive a crashed or hung point), ``"dask"``
+        (``scheduler`` address, or a LocalCluster on 127.0.0.1 with ``workers`` workers
+        and no dashboard) or ``"serial"`` (this process, for debugging).
     workers : int, optional
-        Local processes or LocalCluster workers (default: the CPU count).
+        Local processes or LocalCluster workers (default: the CPU count; at most
+        :data:`pamsim.checks.MAX_WORKERS_PER_CORE` per core).
     retry_failed : bool
-        Run again the points recorded with ``status = "error"``.
+        Run again the points recorded as failed (``error``, ``timed_out``); ``crashed``
+        points are run again on every resume.
     runner : callable, optional
         ``runner(point) -> result dict``; default :func:`~.runner.run_point`.
     points : sequence of Point, optional
         The study's points if already expanded (:func:`~.points.expand`).
     progress : callable, optional
-        ``progress(message)`` for what happens (failed points, totals).
+        ``progress(message)`` for what happens (failed points, totals, damaged rows).
     bar_enabled : bool
         Show a progress bar on a terminal.
     base_params : PlantParams, optional
         The MuJoCo plant of every point (default: the default plant).
+    timeout_s : float, optional
+        A point's time limit with the local executor [s] (default
+        :func:`~.plan.point_timeout_s`).
     """
     if not isinstance(study, Study):
         study = load_spec(study)
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}; expected {', '.join(EXECUTORS)}")
-    if workers is not None and workers < 1:
-        raise ConfigError(f"workers must be >= 1, got {workers!r}")
-    workers = workers or os.cpu_count() or 1
+    workers = check_workers(workers, "workers") if workers is not None else os.cpu_count() or 1
     check_plan(study, plan(study, workers), yes=True)
     if executor == "dask" and scheduler:
         _reach(scheduler)  # before points.csv is opened or any point drawn
@@ -173,31 +197,19 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     pts = list(points) if points is not None else expand(study, base_params=base_params)
     if runner is run_point:
         check_controllers(pts)  # one clear error before points.csv is opened
-    log = PointLog(Path(out) / POINTS_FILE, study.columns())
+        say_native(pts)  # said once here, not by every worker
     say = progress or (lambda s: None)
-    try:
-        done = dict(log.done)
-        if retry_failed:
-            done = {k: r for k, r in done.items() if r["status"] != "error"}
-        todo = [p for p in pts if p.key not in done]
-        # two points with the same parameters (a repeated draw) run once
-        unique = list({p.key: p for p in todo}.values())
-        say(f"{len(pts)} points, {len(pts) - len(todo)} already in {log.path}, "
-            f"{len(unique)} to run ({executor})")
-        stream = _stream(executor, unique, runner, workers, scheduler, dask_processes)
-        t0 = time.perf_counter()
-        with bar(len(unique), f"sweep {study.name}", enabled=bar_enabled,
-                 unit="point") as pbar:
-            for p, result in stream:
-                row = point_row(p, result)
-                log.append(row)
-                done[p.key] = {c: fmt_cell(row.get(c, "")) for c in log.columns}
-                if row["status"] == "error":
-                    say(f"point {p.index} failed: {row['error']}")
-                pbar.update(1)
-        say(f"{len(unique)} point(s) run in {time.perf_counter() - t0:.0f} s")
-    finally:
-        log.close()
+    with FolderLock(out, "--out", notes=say):
+        log = PointLog(Path(out) / POINTS_FILE, study.columns())
+        try:
+            done, todo, unique = _todo(log, pts, retry_failed, say)
+            say(f"{len(pts)} points, {len(pts) - len(todo)} already in {log.path}, "
+                f"{len(unique)} to run ({executor})")
+            stream = _stream(executor, unique, runner, workers, scheduler, dask_processes,
+                             timeout_s)
+            _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
+        finally:
+            log.close()
     rows = []
     for p in pts:
         r = parse_row(done[p.key])
@@ -205,3 +217,29 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         rows.append(r)
     return StudyResult(rows=rows, computed=len(unique), skipped=len(pts) - len(todo),
                        path=log.path)
+
+
+def _todo(log: PointLog, pts, retry_failed: bool, say):
+    """``(done rows by key, points to run, the distinct ones)``; damaged rows said."""
+    for problem in log.problems:
+        say(f"{problem}; its point runs again")
+    again = FAILED_STATUSES if retry_failed else RESUMED_STATUSES
+    done = {k: r for k, r in log.done.items() if r["status"] not in again}
+    todo = [p for p in pts if p.key not in done]
+    # two points with the same parameters (a repeated draw) run once
+    return done, todo, list({p.key: p for p in todo}.values())
+
+
+def _record(stream, log: PointLog, done: dict, n: int, label: str, bar_enabled: bool,
+            say) -> None:
+    t0 = time.perf_counter()
+    with bar(n, label, enabled=bar_enabled, unit="point") as pbar:
+        for p, result in stream:
+            row = point_row(p, result)
+            log.append(row)
+            done[p.key] = {c: fmt_cell(row.get(c, "")) for c in log.columns}
+            if row["status"] in FAILED_STATUSES:
+                say(f"point {p.index} ({p.controller}, {p.scenario}) "
+                    f"{row['status'].replace('_', ' ')}: {row['error']}")
+            pbar.update(1)
+    say(f"{n} point(s) run in {time.perf_counter() - t0:.0f} s")

@@ -20,8 +20,9 @@ from ..errors import ConfigError
 from ..trajectories import scenario
 from .spec import GAIN_KEYS, Axis, Study
 
-__all__ = ["Plan", "plan", "check_plan", "axis_size", "count_points", "MAX_POINTS",
-           "CONFIRM_POINTS", "CONFIRM_S", "PERIODS_PER_S", "POINT_OVERHEAD_S"]
+__all__ = ["Plan", "plan", "check_plan", "axis_size", "count_points", "point_timeout_s",
+           "MAX_POINTS", "CONFIRM_POINTS", "CONFIRM_S", "PERIODS_PER_S", "POINT_OVERHEAD_S",
+           "TIMEOUT_FACTOR", "MIN_TIMEOUT_S"]
 
 #: Most points a study may have: every point is drawn and held in memory before
 #: the first one runs (about 2 kB each), and points.csv gets a line per point.
@@ -36,6 +37,13 @@ CONFIRM_S = 3600.0
 PERIODS_PER_S = {"mujoco": 20_000, "linear": 50_000}
 #: Cost of a point besides its periods [s]: building the plant and the controller.
 POINT_OVERHEAD_S = 0.05
+#: A point's time limit is this many times its estimated time, and at least
+#: :data:`MIN_TIMEOUT_S`: room for a machine busy with other work and for a user's
+#: controller a hundred times slower than the built-in laws, while a point that hangs
+#: is stopped within minutes, not never.
+TIMEOUT_FACTOR = 20.0
+#: The shortest time limit of a point [s].
+MIN_TIMEOUT_S = 120.0
 
 
 def axis_size(axis: Axis) -> int:
@@ -91,6 +99,12 @@ def plan(study: Study, workers: int = 1) -> Plan:
     workers = max(int(workers), 1)
     estimate = (periods / PERIODS_PER_S[study.plant] + points * POINT_OVERHEAD_S) / workers
     return Plan(points, max(runs.values()), periods, estimate, workers)
+
+
+def point_timeout_s(plant: str, periods: int) -> float:
+    """The time limit [s] of one point of ``periods`` control periods on ``plant``."""
+    estimate = periods / PERIODS_PER_S.get(plant, PERIODS_PER_S["mujoco"]) + POINT_OVERHEAD_S
+    return max(MIN_TIMEOUT_S, TIMEOUT_FACTOR * estimate)
 
 
 def check_plan(study: Study, p: Plan, yes: bool = False) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..docblocks import replace_block
 from ..laws import PAPER_LAW_NAMES
+from .runner import FAILED_STATUSES
 from .spec import MODEL_KEYS, Study
 from .store import fmt_cell
 
@@ -25,15 +26,17 @@ REPORT_BLOCK = "sweep-report"
 
 def summarize(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per (scenario, controller): count, median and 90th percentile of RMSTE and MTE
-    over the points that ran, and the fractions diverged, saturated and failed."""
+    over the points that ran, the fractions diverged and saturated and the number of
+    points that failed (an error, a crash or a time-out: no result)."""
     groups: dict[tuple[str, str], list] = {}
     for r in rows:
         groups.setdefault((r["scenario"], r["controller"]), []).append(r)
     out = []
     for (sid, ctl), rs in groups.items():
-        rms = np.array([r["rmste_deg"] for r in rs if r["status"] != "error"], dtype=float)
+        ran = [r for r in rs if r["status"] not in FAILED_STATUSES]
+        rms = np.array([r["rmste_deg"] for r in ran], dtype=float)
         rms = rms[np.isfinite(rms)]
-        mte = np.array([r["mte_deg"] for r in rs if r["status"] != "error"], dtype=float)
+        mte = np.array([r["mte_deg"] for r in ran], dtype=float)
         mte = mte[np.isfinite(mte)]
         n = len(rs)
 
@@ -45,7 +48,7 @@ def summarize(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
                     "mte_median_deg": q(mte, 50),
                     "frac_diverged": sum(r["status"] == "diverged" for r in rs) / n,
                     "frac_saturated": sum(r["status"] == "saturated" for r in rs) / n,
-                    "n_error": sum(r["status"] == "error" for r in rs)})
+                    "n_error": sum(r["status"] in FAILED_STATUSES for r in rs)})
     return out
 
 
@@ -172,7 +175,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
                     if vals:
                         z[i, j] = float(np.median(vals))
                     status = {r["status"] for r in cell}
-                    if "diverged" in status or "error" in status:
+                    if "diverged" in status or status & set(FAILED_STATUSES):
                         ax.plot(j, i, "kx", ms=10, mew=2)
                     elif "saturated" in status:
                         ax.plot(j, i, "o", ms=12, mfc="none", mec="w", mew=1.5)
@@ -188,7 +191,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
             ok = [r for r in rs if math.isfinite(_y(r))]
             im = ax.scatter([r[xname] for r in ok], [r[yname] for r in ok],
                             c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
-            bad = [r for r in rs if r["status"] in ("diverged", "error")]
+            bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
             ax.scatter([r[xname] for r in bad], [r[yname] for r in bad], marker="x",
                        color="k", s=30)
             if axes[yname].form in ("logspace", "loguniform"):
@@ -338,9 +341,12 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
                 lines.append(f"\n{sid}: DFISMC has the lower RMSTE in "
                              f"{sum(p[2] < p[1] for p in ps)} of {len(ps)} paired runs; "
                              f"median ratio DFISMC/DSMC {ratio:.2f}.")
-    errors = [r for r in rows if r["status"] == "error"]
+    errors = [r for r in rows if r["status"] in FAILED_STATUSES]
     if errors:
-        lines.append(f"\n{len(errors)} point(s) failed; first: `{errors[0]['error']}`.")
+        kinds = {k: sum(r["status"] == k for r in errors) for k in FAILED_STATUSES}
+        how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
+            f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
+        lines.append(f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`.")
     body = "\n".join(lines)
     md_dir = Path(doc).parent if doc else out
     fig_md = "\n".join(f"\n![{study.name} {label}]({os.path.relpath(p, md_dir)})"

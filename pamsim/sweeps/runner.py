@@ -15,21 +15,34 @@ from controllers import SOPDTModel
 
 from ..errors import ConfigError, PhysicsError, SafetyStop
 from ..fmi.foreign import FMUMap
-from ..laws import make_controller
+from ..fmi.native import native_library, say_fallback, unsupported
+from ..laws import is_builtin, make_controller
 from ..plant.params import PlantParams
 from ..studies.track import TrackSpec, track
 from ..trajectories import scenario
+from ..workers import WorkerPool
 from .points import Point, code_version
 from .spec import METRIC_COLUMNS, MODEL_KEYS
 
-__all__ = ["run_point", "point_row", "SATURATED_FRACTION", "STATUSES"]
+__all__ = ["run_point", "point_row", "check_controllers", "say_native", "SATURATED_FRACTION",
+           "STATUSES", "FAILED_STATUSES", "RESUMED_STATUSES", "BUILD_TIMEOUT_S"]
 
 #: A point is "saturated" when its input sits on a limit for more than this
 #: fraction of the recorded periods (a design choice of this module).
 SATURATED_FRACTION = 0.5
 #: A point is "diverged" when its RMSTE is no smaller than the RMS of the reference
-#: itself: the loop does no better than a joint held at its 0 deg start.
-STATUSES = ("ok", "saturated", "diverged", "error")
+#: itself: the loop does no better than a joint held at its 0 deg start. It is
+#: "error" when the run raised, "crashed" when its worker process died (a signal or
+#: an exit inside the controller's code) and "timed_out" when it outlived its time
+#: limit (:func:`pamsim.sweeps.plan.point_timeout_s`).
+STATUSES = ("ok", "saturated", "diverged", "error", "crashed", "timed_out")
+#: The statuses of points that have no result.
+FAILED_STATUSES = ("error", "crashed", "timed_out")
+#: Points run again when a study resumes (the others with ``--retry-failed``): a crash
+#: may have come from outside the point (the out-of-memory killer).
+RESUMED_STATUSES = ("crashed",)
+#: How long building one user controller before the first point may take [s].
+BUILD_TIMEOUT_S = 60.0
 
 
 def _plant_params(values: Mapping[str, float], base_fields: Mapping[str, Any] | None = None):
@@ -117,6 +130,18 @@ def run_point(point: Point) -> dict[str, Any]:
     return row
 
 
+def say_native(points) -> None:
+    """Say once, before the workers start, when the native loop cannot take the plant
+    of the study's points (they then run on the Python loop, and the workers, forked
+    after this, do not say it again)."""
+    p = next((p for p in points if p.plant == "mujoco" and is_builtin(p.controller)), None)
+    if p is None or native_library() is None:
+        return
+    reason = unsupported(_plant_params(p.plant_params, p.base_params) or PlantParams())
+    if reason:
+        say_fallback(reason)
+
+
 def check_controllers(points) -> int:
     """Build each distinct controller of ``points`` once (its name, gains and FMU map,
     on the point's design model and period): ConfigError naming the first that cannot
@@ -125,27 +150,41 @@ def check_controllers(points) -> int:
     A bad gain, a ``python:`` module that does not import or an FMU that does not open
     is then one error at the start, not the same error in every point.
     """
-    seen: set[str] = set()
+    seen: dict[str, Point] = {}
     for p in points:
         key = repr((p.controller, sorted(p.gains.items()), sorted(p.fmu_map.items())))
-        if key in seen:
-            continue
-        seen.add(key)
-        fmu_map = FMUMap(**p.fmu_map) if p.fmu_map else None
-        gains = ", ".join(f"{k}={v!r}" for k, v in p.gains.items())
-        try:
-            ctl = make_controller(p.controller, SOPDTModel(**p.model), dict(p.gains),
-                                  fmu_map=fmu_map, period_s=scenario(p.scenario).period_s)
-        except ValueError as exc:  # ConfigError, ParameterError
-            text = str(exc)
-            if text.startswith(f"{p.controller}: "):  # a python: error names it already
-                text = text[len(p.controller) + 2:]
-            raise ConfigError(f"controller {p.controller}"
-                              f"{f' with {gains}' if gains else ''}: {text}") from None
-        close = getattr(ctl, "close", None)
-        if callable(close):
-            close()
+        seen.setdefault(key, p)
+    builtin = [p for p in seen.values() if is_builtin(p.controller)]
+    user = [p for p in seen.values() if not is_builtin(p.controller)]
+    for p in builtin:
+        _build_one(p)
+    if user:  # user code: in a worker process, where a crash or a hang is said
+        with WorkerPool(1) as pool:
+            for i, out in pool.imap_unordered(_build_one, user, timeout_s=BUILD_TIMEOUT_S):
+                if out.status == "raised":
+                    raise out.error
+                if out.status != "done":
+                    raise ConfigError(f"controller {user[i].controller}: building it, its "
+                                      f"process {out.detail}")
     return len(seen)
+
+
+def _build_one(p: Point) -> None:
+    """Build (and close) the controller of ``p``; ConfigError naming it if it fails."""
+    fmu_map = FMUMap(**p.fmu_map) if p.fmu_map else None
+    gains = ", ".join(f"{k}={v!r}" for k, v in p.gains.items())
+    try:
+        ctl = make_controller(p.controller, SOPDTModel(**p.model), dict(p.gains),
+                              fmu_map=fmu_map, period_s=scenario(p.scenario).period_s)
+    except ValueError as exc:  # ConfigError, ParameterError
+        text = str(exc)
+        if text.startswith(f"{p.controller}: "):  # a python: error names it already
+            text = text[len(p.controller) + 2:]
+        raise ConfigError(f"controller {p.controller}"
+                          f"{f' with {gains}' if gains else ''}: {text}") from None
+    close = getattr(ctl, "close", None)
+    if callable(close):
+        close()
 
 
 def point_row(point: Point, result: Mapping[str, Any]) -> dict[str, Any]:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import read_toml
 from ..errors import ConfigError
 from ..identification.runner import PARAMS
 from ..laws import CONTROLLER_FORMS, GAIN_SETS, LAW_NAMES, PAPER_LAW_NAMES, own_parameters
@@ -182,18 +182,7 @@ class Study:
 
 def load_spec(path) -> Study:
     """Read and validate a study TOML file; ConfigError naming the bad key otherwise."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read study spec {str(path)!r}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"study spec {str(path)!r} is not UTF-8 text (byte {exc.start}): "
-                          f"is it a TOML file?") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    doc = read_toml(path, "study spec")
     return parse_spec(doc, source=str(path))
 
 

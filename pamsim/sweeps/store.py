@@ -1,70 +1,39 @@
-"""``points.csv``: a study's results, one row per finished point, safe to resume."""
+"""``points.csv``: a study's results, one row per finished point, safe to resume.
+
+Each row is handed to the operating system in one ``write`` of a whole line on a
+file opened for appending, and forced to disk, so the file only ever ends on a
+whole row or on the part of one that an interruption cut. Reading it back, every
+line is checked (UTF-8, its number of cells, numbers where numbers belong, a known
+status); a line that fails is named (file and line) and its point counts as not
+run, so the next run runs it again. A point written twice (run again after a
+failure) counts once, with its last row.
+"""
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError
+from ..errors import ConfigError, shown
 from .runner import STATUSES
 
-__all__ = ["PointLog", "read_points", "parse_row", "fmt_cell", "POINTS_FILE"]
+__all__ = ["PointLog", "read_points", "read_store", "parse_row", "fmt_cell", "POINTS_FILE"]
 
 #: The results file of a study's folder.
 POINTS_FILE = "points.csv"
-
-
-class PointLog:
-    """``points.csv``: one row per finished point, appended and flushed as it arrives."""
-
-    def __init__(self, path: Path, columns: Sequence[str]) -> None:
-        self.path = path
-        self.columns = list(columns)
-        self.done: dict[str, dict[str, str]] = {}
-        if path.exists() and path.stat().st_size:
-            with path.open(newline="") as f:
-                reader = csv.reader(f)
-                header = next(reader, None)
-                if header != self.columns:
-                    raise ConfigError(
-                        f"{path} was written by a different study (its columns are "
-                        f"{header!r}, this study's are {self.columns!r}); use another --out")
-                for rec in reader:
-                    if len(rec) != len(self.columns):
-                        continue  # a line cut short by an interruption
-                    row = dict(zip(self.columns, rec, strict=True))
-                    if row["status"] in STATUSES:
-                        self.done[row["key"]] = row
-            with path.open("rb") as f:
-                f.seek(-1, os.SEEK_END)
-                needs_newline = f.read(1) != b"\n"
-            self._f = path.open("a", newline="")
-            if needs_newline:
-                self._f.write("\r\n")
-        else:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._f = path.open("w", newline="")
-            csv.writer(self._f).writerow(self.columns)
-            self._f.flush()
-        self._w = csv.writer(self._f)
-
-    def append(self, row: Mapping[str, Any]) -> None:
-        self._w.writerow([fmt_cell(row.get(c, "")) for c in self.columns])
-        self._f.flush()
-        os.fsync(self._f.fileno())
-
-    def close(self) -> None:
-        self._f.close()
+_KEY = re.compile(r"[0-9a-f]{16}")
 
 
 def fmt_cell(v) -> str:
     if isinstance(v, float):
         return repr(v)
-    return str(v)
+    return " ".join(str(v).splitlines())  # one row, one line
 
 
 _INT_COLUMNS = {"index", "sample", "cycles", "warmup_cycles", "seed", "model.d",
@@ -73,22 +42,128 @@ _STR_COLUMNS = {"key", "scenario", "controller", "plant", "code", "status", "err
 
 
 def parse_row(row: Mapping[str, str]) -> dict[str, Any]:
+    """A row's cells as numbers and strings; ValueError naming the column that is not."""
     out: dict[str, Any] = {}
     for k, v in row.items():
-        if k in _STR_COLUMNS:
-            out[k] = v
-        elif k in _INT_COLUMNS:
-            out[k] = int(float(v)) if v not in ("", "nan") else None
-        else:
-            out[k] = float(v) if v != "" else math.nan
+        try:
+            if k in _STR_COLUMNS:
+                out[k] = v
+            elif k in _INT_COLUMNS:
+                out[k] = int(float(v)) if v not in ("", "nan") else None
+            else:
+                out[k] = float(v) if v != "" else math.nan
+        except (ValueError, OverflowError):
+            raise ValueError(f"column {k!r} holds {shown(v)}, not a number") from None
     return out
 
 
-def read_points(path) -> list[dict[str, Any]]:
-    """Rows of a ``points.csv`` as dicts with numbers parsed (cut lines skipped)."""
-    path = Path(path)
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        rows = [dict(zip(header, r, strict=True)) for r in reader if len(r) == len(header)]
-    return [parse_row(r) for r in rows if r.get("status") in STATUSES]
+def _check(cells: list[str], header: list[str]) -> dict[str, str]:
+    if len(cells) != len(header):
+        raise ValueError(f"{len(cells)} cells, expected {len(header)}")
+    row = dict(zip(header, cells, strict=True))
+    if "key" in row and not _KEY.fullmatch(row["key"]):
+        raise ValueError(f"key {shown(row['key'])} is not a point's key")
+    if row.get("status") not in STATUSES:
+        raise ValueError(f"status {shown(row.get('status'))} is not one of "
+                         f"{', '.join(STATUSES)}")
+    parse_row(row)
+    return row
+
+
+def read_store(path: Path) -> tuple[list[str] | None, dict[str, dict[str, str]], list[str]]:
+    """``(header, rows by key, problems)`` of a points file; a later row of a key
+    replaces an earlier one, and every line that cannot be used is a problem naming
+    the file and the line."""
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    cut = lines.pop() if lines else b""  # what follows the last newline
+    if not lines:
+        return None, {}, []
+    try:
+        header = next(csv.reader([lines[0].rstrip(b"\r").decode("utf-8")]))
+    except (UnicodeDecodeError, csv.Error, StopIteration):
+        return [], {}, [f"{path} line 1: not a header of pamsim sweep"]
+    rows: dict[str, dict[str, str]] = {}
+    problems = []
+    for number, raw in enumerate(lines[1:], start=2):
+        if not raw.strip():
+            continue
+        try:
+            cells = next(csv.reader([raw.rstrip(b"\r").decode("utf-8")]))
+            row = _check(cells, header)
+        except UnicodeDecodeError:
+            problems.append(f"{path} line {number}: not UTF-8 text (damaged)")
+            continue
+        except (ValueError, csv.Error, StopIteration) as exc:
+            problems.append(f"{path} line {number}: {exc}")
+            continue
+        rows[row["key"]] = row
+    if cut.strip():
+        problems.append(f"{path} line {len(lines) + 1}: cut short (an interrupted run)")
+    return header, rows, problems
+
+
+class PointLog:
+    """``points.csv``: one row per finished point, each written whole as it arrives.
+
+    ``done`` holds the usable rows by key; ``problems`` names the lines that are not
+    (their points run again).
+    """
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.done: dict[str, dict[str, str]] = {}
+        self.problems: list[str] = []
+        header = None
+        if self.path.exists() and self.path.stat().st_size:
+            header, self.done, self.problems = read_store(self.path)
+            if header is not None and header != self.columns:
+                raise ConfigError(
+                    f"{self.path} was written by a different study (its columns are "
+                    f"{shown(header, 300)}, this study's are {shown(self.columns, 300)}); "
+                    f"use another --out")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        try:
+            if header is None:
+                self._write(self._line(self.columns))
+            elif not self.path.read_bytes().endswith(b"\n"):
+                self._write(b"\r\n")  # end the cut line: the next row starts afresh
+        except BaseException:
+            os.close(self._fd)
+            raise
+
+    @staticmethod
+    def _line(cells) -> bytes:
+        buf = io.StringIO()
+        csv.writer(buf).writerow(cells)
+        return buf.getvalue().encode()
+
+    def _write(self, data: bytes) -> None:
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self._fd, view):]
+            os.fsync(self._fd)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        self._write(self._line([fmt_cell(row.get(c, "")) for c in self.columns]))
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def read_points(path, problems: list[str] | None = None) -> list[dict[str, Any]]:
+    """The usable rows of a ``points.csv``, numbers parsed, one per point (its last);
+    the lines that cannot be used are added to ``problems`` when given."""
+    header, rows, found = read_store(Path(path))
+    if header is None or header == []:
+        raise ValueError(f"{path} has no header of pamsim sweep")
+    if problems is not None:
+        problems.extend(found)
+    return [parse_row(r) for r in rows.values()]
