@@ -19,15 +19,28 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .checks import check_run_length
-from .errors import ConfigError
+from .errors import ConfigError, PamsimError, shown
+from .outputs import replacing
 from .pressure import P0_MPA, P_MAX_MPA, split
 from .trajectories import Trajectory
 
-__all__ = ["ActuatorIO", "Controller", "SimIO", "RunRecord", "run_loop", "CORE_COLUMNS"]
+__all__ = ["ActuatorIO", "Controller", "SimIO", "RunRecord", "run_loop", "CORE_COLUMNS",
+           "attach_partial", "partial_record", "partial_plant", "NonFiniteOutput"]
 
 #: Columns every run records, in this order (units in the names' suffixes).
 CORE_COLUMNS = ("t_s", "ref_deg", "y_deg", "u_mpa", "p_a_cmd_mpa", "p_p_cmd_mpa",
                 "e_k_deg", "s_k_deg", "p_hat_deg")
+
+
+class NonFiniteOutput(PamsimError, RuntimeError):
+    """A controller returned something other than a finite differential pressure."""
+
+    def __init__(self, controller, k: int, ts: float, y: float, ref: float, u) -> None:
+        name = getattr(controller, "name", None) or type(controller).__name__
+        super().__init__(f"the controller {name} returned u = {shown(u)} MPa at period {k} "
+                         f"(t = {k * ts:.6g} s, y = {y:.6g} deg, reference {ref:.6g} deg), "
+                         f"not a finite differential pressure: its arithmetic overflowed "
+                         f"(a gain near the float range, 1.8e308, does this)")
 
 
 @runtime_checkable
@@ -100,10 +113,47 @@ class RunRecord:
         return float(self.meta["ts"])
 
     def to_csv(self, path) -> None:
+        """Every column, one row per period; written whole or not at all."""
         names = list(self.columns)
         data = np.column_stack([self.columns[n] for n in names])
-        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="",
-                   fmt="%.10g")
+        with replacing(path) as tmp:
+            np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="",
+                       fmt="%.10g")
+
+    def head(self, n: int, reason: str) -> RunRecord:
+        """The first ``n`` periods, marked partial with ``reason`` in ``meta``."""
+        meta = {**self.meta, "partial": True, "stop_reason": reason, "periods_done": n}
+        return RunRecord({k: v[:n].copy() for k, v in self.columns.items()}, meta)
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, KeyboardInterrupt):
+        return f"stopped by {exc.args[0]}" if exc.args else "interrupted (Ctrl-C)"
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def attach_partial(exc: BaseException, record: RunRecord | None = None,
+                   plant=None) -> None:
+    """Keep what a failed or stopped run did on its exception: the record of the periods
+    it finished (made partial, with the exception as its reason) and the plant."""
+    try:
+        if record is not None and getattr(exc, "pamsim_partial", None) is None:
+            exc.pamsim_partial = record
+        if plant is not None:
+            exc.pamsim_plant = plant
+    except AttributeError:  # an exception type without attributes: nothing kept
+        pass
+
+
+def partial_record(exc: BaseException) -> RunRecord | None:
+    """The periods a run finished before ``exc`` ended it (None if it kept none)."""
+    return getattr(exc, "pamsim_partial", None)
+
+
+def partial_plant(exc: BaseException):
+    """The plant of the run ``exc`` ended (for a recording's 3D scene), or None."""
+    return getattr(exc, "pamsim_plant", None)
 
 
 def _check_run(controller, io, n_steps: int, warmup_steps: int, p0_mpa, p_max_mpa):
@@ -146,11 +196,9 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
 
     ``on_step(k, row)`` is called after each period (the rig's logger and safety
     checks hook in there); an exception from it or from the controller ends the
-    run, and ``io.close()`` is always called.
-
-    An actuator that splits eq. 3 itself (the rig FMU's, with a ``write_differential``
-    method) gets ``u_k`` instead of the pressures; the loop's P0 and range must then be
-    its own.
+    run, ``io.close()`` is always called, and the periods finished before it stay on
+    the exception (:func:`partial_record`). An actuator that splits eq. 3 itself (the
+    rig FMU's ``write_differential``) gets ``u_k`` instead, with its own P0 and range.
     """
     p0_mpa, p_max_mpa, write_u = _check_run(controller, io, n_steps, warmup_steps, p0_mpa,
                                             p_max_mpa)
@@ -166,11 +214,17 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
     pa_col, pp_col = cols["p_a_cmd_mpa"], cols["p_p_cmd_mpa"]
     e_col, s_col, ph_col = cols["e_k_deg"], cols["s_k_deg"], cols["p_hat_deg"]
     read, write, step = io.read, io.write, controller.step
+    run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
+                "reference": reference.name, **(meta or {})}
+    k = 0
     try:
         for k in range(n_steps):
             y = read()
             u = step(y, ref[k + preview])
-            p_a, p_p = split(u, p0_mpa, p_max_mpa)
+            try:
+                p_a, p_p = split(u, p0_mpa, p_max_mpa)
+            except ConfigError:  # u is not a finite number: say whose and when
+                raise NonFiniteOutput(controller, k, ts, y, ref[k + preview], u) from None
             info = getattr(controller, "last", None)
             t_col[k] = k * ts
             ref_col[k] = ref[k]
@@ -182,26 +236,36 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
                 e_col[k], s_col[k], ph_col[k] = info.e_k, info.S_k, info.p_hat_k
             else:
                 e_col[k] = s_col[k] = ph_col[k] = math.nan
-            if extra_fn is not None:
-                # the plant's state at k, before the pressures act
-                for key, value in extra_fn().items():
-                    col = extra_cols.get(key)
-                    if col is None:
-                        col = extra_cols[key] = np.full(n_steps, math.nan)
-                    col[k] = value
+            if extra_fn is not None:  # the plant's state at k, before the pressures act
+                _record_extra(extra_cols, extra_fn(), k, n_steps)
             if write_u is None:
                 write(p_a, p_p)
             else:
                 write_u(u)
             if on_step is not None:
                 on_step(k, {name: float(cols[name][k]) for name in CORE_COLUMNS})
+    except BaseException as exc:  # the periods before it are kept, marked partial
+        info = {"ts": ts, "preview": preview, "n_steps": n_steps, **run_meta}
+        whole = RunRecord(_merged(cols, extra_cols), info)
+        attach_partial(exc, whole.head(k, _describe(exc)))
+        raise
     finally:
         io.close()
-    wall = time.perf_counter() - wall0
-    # the plant's own view of the command lags the loop's by a period: keep the loop's
+    info = {"ts": ts, "preview": preview, "n_steps": n_steps, "sim_s": n_steps * ts,
+            "wall_s": time.perf_counter() - wall0, **run_meta}
+    return RunRecord(_merged(cols, extra_cols), info)
+
+
+def _record_extra(extra_cols: dict, values: dict, k: int, n_steps: int) -> None:
+    for key, value in values.items():
+        col = extra_cols.get(key)
+        if col is None:
+            col = extra_cols[key] = np.full(n_steps, math.nan)
+        col[k] = value
+
+
+def _merged(cols: dict, extra_cols: dict) -> dict:
+    """The loop's columns, then the actuator's extra ones (the plant's own view of the
+    command lags the loop's by a period: the loop's are kept)."""
     cols.update({k: v for k, v in extra_cols.items() if k not in cols})
-    info = {"ts": ts, "preview": preview, "n_steps": n_steps, "warmup_steps": warmup_steps,
-            "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
-            "reference": reference.name, "sim_s": n_steps * ts, "wall_s": wall}
-    info.update(meta or {})
-    return RunRecord(cols, info)
+    return cols

@@ -35,7 +35,7 @@ from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, PamsimError
+from .errors import ConfigError, PamsimError, shown
 
 __all__ = ["PYTHON_PREFIX", "ControllerError", "CheckedController", "load_python_controller",
            "check_protocol", "parse_assignments", "parse_value"]
@@ -205,11 +205,14 @@ class CheckedController:
             raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} raised "
                                   f"{_one_line(exc)}") from None
         if isinstance(u, bool) or not isinstance(u, Real):
-            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {u!r}; "
+            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {shown(u)}; "
                                   f"expected a differential pressure [MPa], a real number")
-        value = float(u)
+        try:
+            value = float(u)
+        except OverflowError:  # an int beyond the range of a float
+            value = math.inf
         if not math.isfinite(value):
-            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {u!r}; "
+            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {shown(u)}; "
                                   f"expected a finite differential pressure [MPa]")
         return value
 

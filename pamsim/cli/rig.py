@@ -10,7 +10,9 @@ from pathlib import Path
 
 from ..checks import check_run_length, finite_float, input_file, output_file
 from ..errors import ConfigError, PamsimError
+from ..loop import partial_record
 from ..metrics import mte, rmste
+from ..outputs import mark
 from ..rig.config import load_config, write_calibration
 from ..rig.daq import DriverMissing, NIDaqIO
 from ..rig.runner import (
@@ -33,7 +35,12 @@ from .common import (
     rerun_options,
 )
 
-__all__ = ["register", "run", "run_calibrate"]
+__all__ = ["register", "run", "run_calibrate", "RIG_STEP_TIMEOUT_S"]
+
+#: How long one step of a user's controller may take on the rig (or a dry run) before
+#: the run is ended and vented [s]: the valves hold their last command at most this
+#: long. A step takes microseconds; half a second also covers a loaded machine.
+RIG_STEP_TIMEOUT_S = 0.5
 
 
 class RigFailure(PamsimError, RuntimeError):
@@ -74,6 +81,28 @@ def _real_target(args, cfg):
     return base, f"rig ({base.pacing} pacing{note})"
 
 
+def _record_rerun(args, base, record, reason: str | None) -> None:
+    """``--rerun`` of what ran: the whole run, or the periods before a stop (partial)."""
+    if record is None or not len(record):
+        return
+    plant = getattr(getattr(base, "io", base), "plant", None)
+    written = rerun_options(args).log(record, plant=plant, scenario=args.scenario)
+    if args.rerun is not None and written is not None:
+        mark(args.rerun, reason, record)
+        print(f"rerun: {args.rerun}{' (partial)' if reason else ''}")
+
+
+def _keep_partial(args, base, exc: BaseException) -> None:
+    partial = partial_record(exc)
+    if partial is None:
+        return
+    try:
+        _record_rerun(args, base, partial, partial.meta.get("stop_reason", "stopped"))
+    except OSError as err:
+        print(f"pamsim rig run: the partial recording could not be written: "
+              f"{err.strerror or err} ({err.filename})", file=sys.stderr)
+
+
 def _report(args, cfg, base, record, safety, stop, log_path) -> int:
     for problem in safety.vent_errors + list(getattr(base, "close_errors", [])):
         print(f"pamsim rig run: WARNING: {problem}; check the valves by hand", file=sys.stderr)
@@ -85,14 +114,13 @@ def _report(args, cfg, base, record, safety, stop, log_path) -> int:
     if log_path is not None:
         print(f"log: {log_path}")
     if stop is not None:
+        _record_rerun(args, base, record, f"SafetyStop: {stop}")
         print(f"pamsim rig run: SAFETY STOP (vented to '{cfg.safety.safe_state}'): {stop}",
               file=sys.stderr)
         return EXIT_SAFETY_STOP
     print(f"RMSTE {rmste(record['ref_deg'], record['y_deg']):.3f} deg, "
           f"MTE {mte(record['ref_deg'], record['y_deg']):.3f} deg")
-    plant = getattr(getattr(base, "io", base), "plant", None)
-    if rerun_options(args).log(record, plant=plant, scenario=args.scenario) and args.rerun:
-        print(f"rerun: {args.rerun}")
+    _record_rerun(args, base, record, None)
     return 0
 
 
@@ -121,9 +149,15 @@ def run(args: argparse.Namespace) -> int:
         log_path = Path("rig-logs") / f"{args.scenario}-{stamp}.csv"
     if log_path is not None:
         output_file(log_path, "--log", suffixes=(".csv",))
+        if Path(log_path).exists():
+            raise ConfigError(f"--log {str(log_path)!r} exists (the log of an earlier run); "
+                              f"give another file name")
     check_rerun(args)
+    if args.step_timeout is not None and not args.step_timeout > 0:
+        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
     params, fmu_map = controller_choice(args)
-    controller = build_controller(args.controller, cfg, params, fmu_map, traj.period_s)
+    controller = build_controller(args.controller, cfg, params, fmu_map, traj.period_s,
+                                  step_timeout_s=args.step_timeout or RIG_STEP_TIMEOUT_S)
     try:
         if args.dry_run:
             base = build_dry_io(cfg, args.plant, pacing=not args.no_pacing,
@@ -145,9 +179,14 @@ def run(args: argparse.Namespace) -> int:
         try:
             record, safety, stop = run_rig(cfg, traj, controller, base, n_steps, log_path,
                                            meta)
-        except Exception as exc:
+        except BaseException as exc:  # vented already: keep what ran, say the vent
+            _keep_partial(args, base, exc)
             if _is_daq_error(exc):
-                raise RigFailure(f"NI-DAQmx failed during the run: {exc}") from None
+                raise RigFailure(f"NI-DAQmx failed during the run: {exc}; the valves were "
+                                 f"vented to '{cfg.safety.safe_state}'") from None
+            if isinstance(exc, PamsimError) and not isinstance(exc, ValueError):
+                raise RigFailure(f"{exc}; the valves were vented to "
+                                 f"'{cfg.safety.safe_state}'") from None
             raise
     finally:
         close = getattr(controller, "close", None)
@@ -206,6 +245,10 @@ def register(sub) -> None:
                    help="dry run only: do not pace in real time")
     r.add_argument("--yes", action="store_true",
                    help="real run: do not ask for confirmation before pressurising")
+    r.add_argument("--step-timeout", type=finite_float, metavar="S", default=None,
+                   help=f"a python: or fmu: controller runs in a process of its own; a "
+                        f"step of it longer than this vents and ends the run [s] (default "
+                        f"{RIG_STEP_TIMEOUT_S:g})")
     add_rerun_args(r)
     r.set_defaults(func=run)
 

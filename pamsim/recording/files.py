@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import ConfigError, DataError, PamsimError
 from ..loop import RunRecord
+from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
 from .scene import log_scene
 from .series import APPLICATION_ID, SERIES, TIMELINE, log_series, rerun_module
@@ -92,7 +93,9 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
         Log into this stream (its sinks and blueprint are the caller's business);
         otherwise a new recording is made for ``path`` and/or ``spawn``.
     path : str or Path, optional
-        Save the recording to this ``.rrd`` file (parents are created).
+        Save the recording to this ``.rrd`` file (parents are created). rerun encodes
+        it in memory and pamsim writes it whole through a temporary file, so a full
+        disk leaves no cut file and its error names the file.
     spawn : bool
         Open a viewer and stream the recording to it.
     plant : Plant or mujoco.MjModel, optional
@@ -113,32 +116,33 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
     Path or None
         The file written, if any.
     """
-    rr = rerun_module()
     model = _model_of(plant)
-    own = rec is None
-    out = Path(path) if path is not None else None
-    if own:
-        if out is None and not spawn:
-            raise ConfigError("log_run needs rec=, path= or spawn=True")
-        check_recording_enabled(f"the recording {str(out)!r}" if out else "the recording")
-        rid = recording_id or str(uuid.uuid4())
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
-        bp = make_blueprint(scene=model is not None,
-                            eye=scene_eye(model) if model is not None else None)
-        if out is not None:
-            out.parent.mkdir(parents=True, exist_ok=True)
-        if out is not None and spawn:
-            rr.spawn(connect=False, executable_path=str(rerun_executable()), recording=rec)
-            rec.set_sinks(rr.FileSink(out), rr.GrpcSink(), default_blueprint=bp)
-        elif out is not None:
-            rec.save(out, default_blueprint=bp)
-        else:
-            # the venv's viewer, found even when the venv is not on PATH
-            rr.spawn(executable_path=str(rerun_executable()), default_blueprint=bp,
-                     recording=rec)
-    elif out is not None or spawn:
-        raise ConfigError("give either rec= or path=/spawn=, not both")
     label = name or _default_name(record.meta)
+    if rec is not None:
+        if path is not None or spawn:
+            raise ConfigError("give either rec= or path=/spawn=, not both")
+        _log_into(rec, record, model, label, scene_stride)
+        return None
+    out = Path(path) if path is not None else None
+    if out is None and not spawn:
+        raise ConfigError("log_run needs rec=, path= or spawn=True")
+    check_recording_enabled(f"the recording {str(out)!r}" if out else "the recording")
+    rid = recording_id or str(uuid.uuid4())
+    bp = make_blueprint(scene=model is not None,
+                        eye=scene_eye(model) if model is not None else None)
+    if out is not None:
+        _save(out, record, model, label, scene_stride, rid, bp)
+    if spawn:
+        _stream_to_viewer(record, model, label, scene_stride, rid, bp)
+    return out
+
+
+#: How long rerun may take to encode a recording in memory [s] (a run of an hour
+#: takes seconds).
+ENCODE_TIMEOUT_S = 120.0
+
+
+def _log_into(rec, record: RunRecord, model, label: str, scene_stride) -> None:
     rec.send_recording_name(label)
     props = _properties(record)
     if props is not None:
@@ -146,15 +150,37 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
     log_series(record, rec)
     if model is not None:
         log_scene(model, record, rec, stride=scene_stride)
-    if own:
-        try:
-            rec.flush()
-        except RuntimeError as exc:  # the viewer never answered (rerun's gRPC sink)
-            raise ViewerError(f"the recording could not reach rerun's viewer: {exc}") from None
-        rec.disconnect()  # finalises the file: footer written
-    return out
 
 
+def _save(out: Path, record, model, label, scene_stride, rid, bp) -> None:
+    """The recording encoded in memory by rerun, then written by pamsim through a
+    temporary file: a full disk is an OSError naming ``out`` and leaves nothing cut."""
+    rr = rerun_module()
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    stream = rec.binary_stream()
+    rec.send_blueprint(bp, make_active=False, make_default=True)
+    _log_into(rec, record, model, label, scene_stride)
+    try:
+        data = stream.read(flush=True, flush_timeout_sec=ENCODE_TIMEOUT_S) or b""
+    except RuntimeError as exc:
+        raise ViewerError(f"rerun did not encode the recording {str(out)!r}: {exc}") from None
+    rec.disconnect()
+    data += stream.read(flush=False) or b""
+    with replacing(out) as tmp:
+        tmp.write_bytes(data)
+
+
+def _stream_to_viewer(record, model, label, scene_stride, rid, bp) -> None:
+    rr = rerun_module()
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    # the venv's viewer, found even when the venv is not on PATH
+    rr.spawn(executable_path=str(rerun_executable()), default_blueprint=bp, recording=rec)
+    _log_into(rec, record, model, label, scene_stride)
+    try:
+        rec.flush(timeout_sec=ENCODE_TIMEOUT_S)
+    except RuntimeError as exc:  # the viewer never answered (rerun's gRPC sink)
+        raise ViewerError(f"the recording could not reach rerun's viewer: {exc}") from None
+    rec.disconnect()
 
 
 def _slug(text: str) -> str:

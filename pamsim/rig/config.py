@@ -14,6 +14,7 @@ import tomli_w
 
 from controllers import MODEL_PARAMS, PAPER_MODEL, PAPER_TS, SOPDTModel
 
+from ..checks import read_toml
 from ..errors import ConfigError
 from ..hardware import ADC_RANGE_V, POT_SUPPLY_V, pot_offset_deg, pot_scale_deg_per_v
 from ..pressure import P0_MPA, P_MAX_MPA
@@ -341,23 +342,7 @@ def parse_config(data: dict[str, Any], source: str = "") -> RigConfig:
 
 def load_config(path) -> RigConfig:
     """Read and validate a rig TOML file (examples/rig.toml documents every key)."""
-    path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"rig configuration {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"rig configuration {str(path)!r} is a folder; expected a TOML "
-                          f"file such as examples/rig.toml") from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read rig configuration {str(path)!r}: "
-                          f"{exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"rig configuration {str(path)!r} is not UTF-8 text (byte "
-                          f"{exc.start}): is it a TOML file?") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"rig configuration {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "rig configuration")
     return parse_config(data, source=str(path))
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import ConfigError, DataError
 from ..loop import RunRecord
+from ..outputs import replacing
 
 __all__ = ["CsvLogger", "load_log", "LOG_COLUMNS", "RECORD_NAMES", "meta_path"]
 
@@ -68,7 +69,8 @@ class CsvLogger:
     Parameters
     ----------
     path : path-like
-        The log; replaced if it exists.
+        The log; replaced if it exists, unless ``replace`` is False (then an existing
+        file is a ConfigError, and the log is never created twice at once).
     extra_columns : iterable of str
         Columns after :data:`LOG_COLUMNS` (missing values are written as ``nan``).
     flush_interval_s : float
@@ -81,7 +83,7 @@ class CsvLogger:
 
     def __init__(self, path, extra_columns: Iterable[str] = (), flush_interval_s: float = 0.25,
                  fsync: bool = False, meta: Mapping[str, Any] | None = None,
-                 clock=time.monotonic) -> None:
+                 clock=time.monotonic, replace: bool = True) -> None:
         if not 0 < flush_interval_s <= 1.0:
             raise ConfigError(f"flush_interval_s must be in (0, 1] s, got {flush_interval_s!r}")
         self.path = Path(path)
@@ -94,23 +96,30 @@ class CsvLogger:
         self.rows = 0
         self.meta: dict[str, Any] = dict(meta or {})
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | (os.O_TRUNC if replace else os.O_EXCL)
+        try:
+            self._fd = os.open(self.path, flags, 0o644)
+        except FileExistsError:
+            raise ConfigError(f"log {str(self.path)!r} exists (the log of an earlier run); "
+                              f"give another file name") from None
         self._write_all((",".join(self.columns) + "\n").encode())
         self._last_flush = self._clock()
         self._write_meta()
 
     def _write_all(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            n = os.write(self._fd, view)
-            view = view[n:]
-        if self.fsync:
-            os.fsync(self._fd)
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(self._fd, view)
+                view = view[n:]
+            if self.fsync:
+                os.fsync(self._fd)
+        except OSError as exc:  # a full disk: say which file
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
 
     def _write_meta(self) -> None:
-        tmp = meta_path(self.path).with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.meta, indent=1, sort_keys=True, default=str))
-        tmp.replace(meta_path(self.path))
+        with replacing(meta_path(self.path)) as tmp:
+            tmp.write_text(json.dumps(self.meta, indent=1, sort_keys=True, default=str))
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Add one row (a mapping from column name to value)."""
@@ -130,15 +139,25 @@ class CsvLogger:
         self._last_flush = self._clock()
 
     def close(self, **meta: Any) -> None:
-        """Flush, close, and add ``meta`` to the metadata file."""
+        """Flush, close, and add ``meta`` to the metadata file (also when the last flush
+        fails, a full disk: the footer says so, then the error is raised)."""
         if self._fd is None:
             return
-        self.flush()
-        os.close(self._fd)
-        self._fd = None
+        error = None
+        try:
+            self.flush()
+        except OSError as exc:
+            error = exc
+        finally:
+            os.close(self._fd)
+            self._fd = None
         self.meta.update(meta)
         self.meta["rows"] = self.rows
+        if error is not None:
+            self.meta["write_error"] = f"{error.strerror or error} ({error.filename})"
         self._write_meta()
+        if error is not None:
+            raise error
 
     def __enter__(self) -> CsvLogger:
         return self

@@ -15,10 +15,12 @@ from datetime import UTC, datetime
 import numpy as np
 
 from ..errors import ConfigError, SafetyStop
-from ..laws import FMU_PREFIX, is_builtin, make_controller
-from ..loop import SimIO, run_loop
+from ..isolation import controller
+from ..laws import FMU_PREFIX, is_builtin
+from ..loop import SimIO, partial_record, run_loop
 from ..plant.linear import LinearPlant
 from ..plant.mujoco_plant import Plant
+from ..signals import Terminated
 from .clock import PacedIO, SoftwareClock
 from .logger import CsvLogger
 from .safety import GuardedController, SafetyLayer
@@ -38,12 +40,14 @@ DRY_PLANTS = ("auto", "linear", "physics")
 
 
 def build_controller(spec: str, cfg, params: dict | None = None, fmu_map=None,
-                     period_s: float | None = None):
+                     period_s: float | None = None, step_timeout_s: float | None = None):
     """A controller by name (:func:`pamsim.laws.make_controller`), designed on the
     config's model and told the reference's period ``period_s``. A built-in law and one
     of pamsim's FMUs are limited to what the valves can give around the config's P0
     (unless ``params`` sets u_min, u_max); a Python controller or a mapped FMU gets its
-    own ``params`` only, and the safety layer clamps what it asks for."""
+    own ``params`` only, and the safety layer clamps what it asks for. With
+    ``step_timeout_s`` a ``python:`` or ``fmu:`` controller runs in a process of its
+    own (:mod:`pamsim.isolation`): its crash, exit or hang ends the run, vented."""
     span = cfg.safety.p_max_mpa - cfg.safety.p0_mpa
     name = spec.strip()
     if is_builtin(name.lower()):
@@ -51,9 +55,10 @@ def build_controller(spec: str, cfg, params: dict | None = None, fmu_map=None,
     params = dict(params or {})
     if is_builtin(name) or (name.startswith(FMU_PREFIX) and fmu_map is None):
         params = {"u_min": -span, "u_max": span, **params}
-        return make_controller(name, cfg.model, params, p0_mpa=cfg.safety.p0_mpa,
-                               period_s=period_s)
-    return make_controller(name, cfg.model, params, fmu_map=fmu_map, period_s=period_s)
+        return controller(name, cfg.model, params, p0_mpa=cfg.safety.p0_mpa,
+                          period_s=period_s, step_timeout_s=step_timeout_s)
+    return controller(name, cfg.model, params, fmu_map=fmu_map, period_s=period_s,
+                      step_timeout_s=step_timeout_s)
 
 
 def build_dry_io(cfg, plant: str = "auto", pacing: bool = True, params=None):
@@ -88,7 +93,10 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
     """Run ``controller`` on ``base_io`` behind the safety layer, logging every period.
 
     Returns ``(record, safety, stop)`` where ``stop`` is the :class:`SafetyStop` that
-    ended the run early, or None.
+    ended the run early (``record`` then holds the periods before it, marked partial),
+    or None. The log must be a new file. Any other end (an exception, Ctrl-C, SIGTERM)
+    vents through the safety layer, writes the log's footer (``status``
+    ``interrupted``, ``terminated`` or ``error: ...``) and raises.
     """
     safety = SafetyLayer(base_io, cfg)
     ctl = GuardedController(controller, safety)
@@ -99,10 +107,10 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
             "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
     info.update(meta or {})
     logger = None
-    if log_path is not None:
+    if log_path is not None:  # a new file: the log of an earlier run is never replaced
         logger = CsvLogger(log_path, extra_columns=_extra_names(base_io),
                            flush_interval_s=cfg.log.flush_interval_s, fsync=cfg.log.fsync,
-                           meta=info)
+                           meta=info, replace=False)
     last: dict[str, float] = {}
     ref = trajectory.samples(cfg.ts, n_steps + 1)
 
@@ -128,6 +136,7 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
     except SafetyStop as exc:
         stop = exc
         status = "safety_stop"
+        record = partial_record(exc)  # the periods before the stop
         k = last.get("k", -1) + 1
         if logger is not None and math.isfinite(safety.last_y) and k < ref.size:
             p_a, p_p = safety.last_command
@@ -135,8 +144,8 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
             logger.append({"t": k * cfg.ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
                            "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
                            "u_applied": 0.5 * (p_p - p_a)})
-    except KeyboardInterrupt:
-        status = "interrupted"
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (Terminated)
+        status = "terminated" if isinstance(exc, Terminated) else "interrupted"
         raise
     except BaseException as exc:
         status = f"error: {type(exc).__name__}: {exc}"

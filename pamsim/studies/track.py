@@ -32,12 +32,20 @@ from ..checks import check_run_length
 from ..errors import ConfigError
 from ..fmi.archive import check_archive, fmu_file
 from ..fmi.foreign import FMUMap
-from ..fmi.native import native_library, run_native, supports
+from ..fmi.native import native_library, run_native, say_fallback, supports, unsupported
 from ..fmi.plant import FMU_PLANT_PREFIX, FMUPlant, FMUPlantIO
 from ..identification.runner import run_experiment
 from ..identification.signals import CHOSEN_EXPERIMENT, paper_experiments
-from ..laws import check_controller_name, make_controller
-from ..loop import RunRecord, SimIO, run_loop
+from ..isolation import controller as build_controller
+from ..laws import check_controller_name
+from ..loop import (
+    NonFiniteOutput,
+    RunRecord,
+    SimIO,
+    attach_partial,
+    partial_record,
+    run_loop,
+)
 from ..metrics import of_record
 from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED, PLANT_KINDS, PlantFactory, make_plant
@@ -81,7 +89,10 @@ class TrackSpec:
     ``sensor_noise`` the potentiometer's noise on or off; ``engine`` one of
     :data:`ENGINES`: the Python loop (the reference, the default), the native loop
     of ``pamsim fmu build --native`` (an error if it is not built or cannot run this
-    spec), or ``"auto"``, native when it can (what reproduce and sweep use).
+    spec), or ``"auto"``, native when it can (what reproduce and sweep use);
+    ``step_timeout_s``, when given, runs a ``python:`` or ``fmu:`` controller in a
+    process of its own whose crash, exit or step longer than this [s] ends the run
+    with an error naming it (:mod:`pamsim.isolation`; ``pamsim track`` does).
     """
 
     scenario: str
@@ -99,6 +110,7 @@ class TrackSpec:
     fmu_map: FMUMap | None = None
     sensor_noise: bool = True
     engine: str = "python"
+    step_timeout_s: float | None = None
 
     def check(self) -> None:
         """ConfigError naming the first field that cannot be run."""
@@ -163,8 +175,8 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     # the rig FMU is the MuJoCo plant: design on the same identification
     model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
     traj = scenario(spec.scenario)
-    ctl = make_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
-                          period_s=traj.period_s)
+    ctl = build_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
+                           period_s=traj.period_s, step_timeout_s=spec.step_timeout_s)
     plant = _make_plant(spec)
     period = traj.steps(plant.ts, 1)
     n, warm = (spec.cycles + spec.warmup_cycles) * period, spec.warmup_cycles * period
@@ -178,6 +190,15 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
         else:
             io = FMUPlantIO(plant) if fmu_plant else SimIO(plant)
             rec = run_loop(ctl, io, traj, n, warmup_steps=warm, on_step=on_step, meta=meta)
+    except NonFiniteOutput as exc:  # name the gains that were given
+        given = ", ".join(f"{k}={v!r}" for k, v in spec.gains.items())
+        err = NonFiniteOutput.__new__(NonFiniteOutput)
+        RuntimeError.__init__(err, f"{exc}; its gains: {given}" if given else str(exc))
+        attach_partial(err, partial_record(exc), plant)
+        raise err from None
+    except BaseException as exc:  # the partial record is on it: the plant too, for a scene
+        attach_partial(exc, plant=plant)
+        raise
     finally:
         for obj in (ctl, plant):  # an FMU instance is freed even on error
             close = getattr(obj, "close", None)
@@ -208,6 +229,11 @@ def _native(spec: TrackSpec, ctl, plant, on_step) -> bool:
            if not supports(spec.controller, ctl, plant) else "")
     if why and spec.engine == "native":
         raise ConfigError(f"engine 'native': {why}")
+    params = getattr(plant, "params", None)
+    if why and on_step is None and native_library() is not None and params is not None:
+        reason = unsupported(params)
+        if reason:  # an input the C cannot take: said once, the Python loop runs it
+            say_fallback(reason)
     return not why
 
 

@@ -1,0 +1,199 @@
+"""A user's controller in a process of its own: a crash, an exit or a hang ends the run
+with one line, and on the rig the safety layer vents first.
+
+A ``python:MODULE:NAME`` law or an ``fmu:PATH`` controller is code pamsim did not
+write: a segfault in an FMU's ``doStep``, an ``exit()`` inside it or a step that
+never returns would take the whole command with it, silently, with the valves of
+the rig at their last command. :class:`IsolatedController` builds the controller
+in a forked child process (:class:`pamsim.workers.Child`) and steps it over a pipe,
+one round trip per control period (tens of microseconds); the parent waits at most
+``step_timeout_s`` for each answer. Whatever goes wrong is a
+:class:`~pamsim.plugins.ControllerError` naming the controller, the step and what
+happened (the signal, the exit code, the time limit); the loop's ``finally`` closes
+the actuator (the rig's safety layer vents) before the command says it. The
+built-in laws never pay for this: :func:`controller` builds them in the process.
+"""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+from controllers import StepInfo
+
+from .laws import is_builtin, make_controller
+from .plugins import ControllerError
+from .signals import Terminated
+from .workers import Child, portable
+
+__all__ = ["IsolatedController", "controller", "DEFAULT_STEP_TIMEOUT_S", "BUILD_TIMEOUT_S"]
+
+#: How long one step of a user's controller may take in a simulated run before the
+#: run is ended [s]: a law's step takes microseconds, an FMU's first doStep may load
+#: its libraries; ten seconds is far beyond either and still tells a hang at once.
+DEFAULT_STEP_TIMEOUT_S = 10.0
+#: How long building the controller may take (an import, a factory, an FMU's
+#: instantiation and initialisation) [s].
+BUILD_TIMEOUT_S = 60.0
+
+
+def _attributes(ctl) -> dict[str, Any]:
+    """What the parent needs of the controller besides its steps."""
+    out = {"preview": int(ctl.preview), "ts": float(ctl.ts), "repr": repr(ctl)[:200]}
+    for name in ("u_min", "u_max"):
+        value = getattr(ctl, name, None)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            out[name] = float(value)
+    return out
+
+
+def _portable_class(cls) -> bool:
+    try:
+        return pickle.loads(pickle.dumps(cls)) is cls
+    except Exception:  # noqa: BLE001 - a class defined where the parent cannot find it
+        return False
+
+
+def _info(ctl):
+    last = getattr(ctl, "last", None)
+    if last is None:
+        return None
+    return float(last.e_k), float(last.S_k), float(last.p_hat_k)
+
+
+def _serve(conn, spec: str, model, params: Mapping, options: Mapping) -> None:
+    """The child: build the controller, then answer steps until told to stop."""
+    try:
+        with warnings.catch_warnings(record=True) as said:  # said again by the parent
+            warnings.simplefilter("always")
+            ctl = make_controller(spec, model, dict(params), **options)
+    except Terminated:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - the parent raises it
+        conn.send(("raised", portable(exc)))
+        return
+    try:
+        notes = [(str(w.message), w.category if _portable_class(w.category) else UserWarning)
+                 for w in said]
+        conn.send(("ready", _attributes(ctl), notes))
+        while True:
+            try:
+                msg = conn.recv()
+            except EOFError:
+                return
+            if msg is None or msg[0] == "close":
+                return
+            try:
+                if msg[0] == "step":
+                    u = ctl.step(msg[1], msg[2])
+                    conn.send(("ok", u, _info(ctl)))
+                else:
+                    ctl.reset()
+                    conn.send(("ok", None, None))
+            except Terminated:
+                raise
+            except BaseException as exc:  # noqa: BLE001 - the parent raises it
+                conn.send(("raised", portable(exc)))
+    finally:
+        close = getattr(ctl, "close", None)
+        if callable(close):
+            close()
+
+
+class IsolatedController:
+    """``make_controller(spec, model, params, **options)``, built and stepped in a child
+    process; the loop's controller protocol (``preview``, ``ts``, ``step``, ``reset``,
+    ``last``, ``close``, and ``u_min``, ``u_max`` when the controller has them).
+
+    ``step_timeout_s`` is the longest a step (or a reset) may take [s].
+    """
+
+    def __init__(self, spec: str, model, params: Mapping | None = None, *,
+                 step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S, **options) -> None:
+        self.name = spec
+        self.step_timeout_s = float(step_timeout_s)
+        self.last: StepInfo | None = None
+        self._k = 0
+        self._child: Child | None = Child(_serve, spec, model, dict(params or {}), options,
+                                          name="controller")
+        try:
+            attrs, notes = self._answer("being built", BUILD_TIMEOUT_S)
+        except BaseException:
+            self.close()
+            raise
+        for text, category in notes:  # the child's warnings (an FMU's remarks), said here
+            warnings.warn(text, category, stacklevel=2)
+        self.preview, self.ts = attrs["preview"], attrs["ts"]
+        self._repr = attrs["repr"]
+        for name in ("u_min", "u_max"):
+            if name in attrs:
+                setattr(self, name, attrs[name])
+
+    def _answer(self, what: str, timeout_s: float):
+        child = self._child
+        if child is None:
+            raise ControllerError(f"{self.name}: the controller is closed")
+        if not child.conn.poll(timeout_s):
+            self._child = None
+            child.stop(polite=False)
+            raise ControllerError(f"{self.name}: {what} did not return within "
+                                  f"{timeout_s:g} s (--step-timeout); its process was "
+                                  f"stopped")
+        try:
+            msg = child.conn.recv()
+        except (EOFError, OSError):
+            self._child = None
+            how = child.how_ended()
+            child.stop(polite=False)
+            raise ControllerError(f"{self.name}: its process {how} during {what} (a crash "
+                                  f"or an exit in the controller's own code)") from None
+        if msg[0] == "raised":
+            raise msg[1]
+        return msg[1:]
+
+    def _ask(self, msg, what: str, timeout_s: float):
+        try:
+            self._child.conn.send(msg)
+        except (OSError, AttributeError):
+            pass  # the process is gone: the answer says how
+        return self._answer(what, timeout_s)
+
+    def step(self, y_deg: float, ref_ahead_deg: float) -> float:
+        what = f"step {self._k} (t = {self._k * self.ts:.6g} s)"
+        u, info = self._ask(("step", float(y_deg), float(ref_ahead_deg)), what,
+                            self.step_timeout_s)
+        self._k += 1
+        self.last = None if info is None else StepInfo(
+            e_k=info[0], S_k=info[1], p_hat_k=info[2], y_pred_k=float("nan"),
+            u_raw=float("nan"), u_k=u)
+        return u
+
+    def reset(self) -> None:
+        self._ask(("reset",), "reset()", self.step_timeout_s)
+        self._k = 0
+        self.last = None
+
+    def close(self) -> None:
+        """End the child (it closes the controller first); idempotent."""
+        child, self._child = self._child, None
+        if child is not None:
+            child.stop()
+
+    def __del__(self) -> None:
+        if getattr(self, "_child", None) is not None:
+            self.close()
+
+    def __repr__(self) -> str:
+        return f"IsolatedController({getattr(self, '_repr', self.name)})"
+
+
+def controller(spec: str, model, params: Mapping | None = None, *,
+               step_timeout_s: float | None = None, **options):
+    """:func:`pamsim.laws.make_controller`, with a user's controller (``python:``,
+    ``fmu:``) in a child process when ``step_timeout_s`` is given; a built-in law is
+    always built here (it needs no isolation and keeps its speed)."""
+    if step_timeout_s is None or is_builtin(spec):
+        return make_controller(spec, model, dict(params or {}), **options)
+    return IsolatedController(spec, model, params, step_timeout_s=step_timeout_s, **options)
