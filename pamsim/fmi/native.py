@@ -15,18 +15,26 @@ loaded already) and takes the potentiometer noise the Python plant draws
 (:meth:`pamsim.plant.Plant.draw_noise_v`), so a native run reproduces the Python run
 with the noise on, too. After it the plant's ``data`` holds the final state; its
 Python-side state (period counter, hysteresis) is not advanced.
+
+The native loop is an optimisation, never a new failure. Inputs it cannot take (a
+plant with more hysteresis elements than the C terms hold) run on the Python loop,
+said once per process (:class:`NativeFallback`); the library's own digest, written
+beside it when it is built, is checked before it is loaded, and a library that does
+not match (cut short, damaged) is built again instead of being loaded.
 """
 
 from __future__ import annotations
 
 import ctypes
 import dataclasses
+import fcntl
 import hashlib
 import math
 import os
 import shutil
 import tempfile
 import time
+import warnings
 from ctypes import POINTER, c_char_p, c_double, c_int, c_long, c_longlong, c_size_t, c_void_p
 from functools import cache
 from pathlib import Path
@@ -34,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, PhysicsError
-from ..loop import CORE_COLUMNS, RunRecord
+from ..loop import CORE_COLUMNS, RunRecord, attach_partial
 from ..plant.mujoco_plant import STATE_KEYS, Plant
 from ..plant.pam import ForceCoeffs
 from ..pressure import P_MAX_MPA
@@ -47,7 +55,7 @@ from .rig_description import MAX_ELEMENTS, params_header, struct_layout
 from .slave import FMUError
 
 __all__ = ["build_native", "native_library", "native_path", "cache_dir", "supports",
-           "run_native", "LIBRARY"]
+           "unsupported", "run_native", "say_fallback", "NativeFallback", "LIBRARY"]
 
 #: File name of the native loop.
 LIBRARY = "libpamloop.so"
@@ -81,13 +89,55 @@ def native_path() -> Path:
     return cache_dir() / "native" / h.hexdigest()[:16] / LIBRARY
 
 
+class NativeFallback(UserWarning):
+    """A run the native loop cannot take goes through the Python loop instead."""
+
+
+#: The reasons already said in this process (each is said once).
+_SAID: set[str] = set()
+
+
+def say_fallback(reason: str) -> None:
+    """Warn, once per process and reason, that runs take the Python loop because of it."""
+    if reason not in _SAID:
+        _SAID.add(reason)
+        warnings.warn(f"{reason}; those runs take the Python loop (the same results, "
+                      f"slower)", NativeFallback, stacklevel=2)
+
+
+def _digest_path(target: Path) -> Path:
+    return target.with_name(target.name + ".sha256")
+
+
+def _file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _verified(target: Path) -> bool:
+    """The library is there, and is the file its build recorded (not cut short)."""
+    try:
+        return _digest_path(target).read_text().strip() == _file_digest(target)
+    except OSError:
+        return False
+
+
 def build_native(log: list | None = None) -> Path:
-    """Compile libpamloop.so into the cache (nothing to do if it is there); its path."""
+    """Compile libpamloop.so into the cache (nothing to do if it is there and matches its
+    recorded digest); its path. Two processes building at once build it once."""
     target = native_path()
-    if target.is_file():
+    if _verified(target):
         return target
-    mj = mujoco_files()
     target.parent.mkdir(parents=True, exist_ok=True)
+    with open(target.parent / ".build-lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not _verified(target):  # another process may have built it meanwhile
+            _compile(target, log)
+    native_library.cache_clear()
+    return target
+
+
+def _compile(target: Path, log) -> None:
+    mj = mujoco_files()
     with tempfile.TemporaryDirectory(prefix="pamsim-native-") as tmp:
         src = Path(tmp)
         for name in (*_SOURCES, *_HEADERS):
@@ -100,10 +150,15 @@ def build_native(log: list | None = None) -> Path:
         compile_jobs([(find_compiler(), src, _SOURCES, out, ("-fPIC", f"-I{mj.include}"),
                        libs)], log)
         tmp_target = target.with_suffix(".tmp")
-        shutil.copy2(out, tmp_target)  # then renamed: a half-written library is never seen
-        os.replace(tmp_target, target)
-    native_library.cache_clear()
-    return target
+        try:  # then renamed: a half-written library is never seen
+            shutil.copy2(out, tmp_target)
+            digest = _digest_path(target).with_suffix(".tmp")
+            digest.write_text(_file_digest(tmp_target) + "\n")
+            os.replace(digest, _digest_path(target))
+            os.replace(tmp_target, target)
+        except OSError as exc:
+            tmp_target.unlink(missing_ok=True)
+            raise OSError(exc.errno, exc.strerror, str(tmp_target)) from None
 
 
 class _Record(ctypes.Structure):
@@ -125,14 +180,27 @@ def _config_type(layout: tuple):
 
 @cache
 def native_library():
-    """The built library, loaded, or None when it is not built for these sources."""
+    """The built library, loaded, or None when it is not built for these sources. A
+    library that does not match its recorded digest is built again (or, when that
+    fails, left alone: the Python loop runs, said once)."""
     try:
         path = native_path()
-    except (FMUBuildError, OSError):
+    except (FMUBuildError, ConfigError, OSError):  # no compiler, a $CC that is not found
         return None
     if not path.is_file():
         return None
-    lib = ctypes.CDLL(str(path))
+    if not _verified(path):
+        try:
+            build_native()
+        except (FMUBuildError, OSError, ConfigError) as exc:
+            say_fallback(f"the cached native loop {path} does not match its recorded "
+                         f"digest and could not be built again ({' '.join(str(exc).split())})")
+            return None
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        say_fallback(f"the cached native loop {path} cannot be loaded ({exc})")
+        return None
     lib.pamloop_run.restype = c_int
     lib.pamloop_run.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double),
                                 POINTER(c_longlong), c_char_p, POINTER(c_double), c_long, c_long,
@@ -145,7 +213,8 @@ def native_library():
 
 def supports(controller: str, ctl, plant) -> bool:
     """Whether the native loop mirrors this run: a built-in law the C core has, with a
-    variant and predictor it knows, on the MuJoCo plant at the control rate."""
+    variant and predictor it knows, on the MuJoCo plant at the control rate, with
+    parameters its C terms hold."""
     table = variable_table()
     if controller not in table.LAWS or not isinstance(plant, Plant):
         return False
@@ -153,7 +222,17 @@ def supports(controller: str, ctl, plant) -> bool:
         return False
     items = {name: {i[0] for i in values} for name, values in table.ENUMERATIONS.items()}
     return (getattr(ctl, "variant", "delay") in items["Variant"]
-            and getattr(ctl, "predictor", "gain") in items["Predictor"])
+            and getattr(ctl, "predictor", "gain") in items["Predictor"]
+            and unsupported(plant.params) is None)
+
+
+def unsupported(params) -> str | None:
+    """Why the native loop cannot take a plant with ``params`` (None: it can)."""
+    try:
+        struct_layout(params)
+    except ConfigError as exc:
+        return f"the native loop cannot take these plant parameters: {exc}"
+    return None
 
 
 def _controller_arrays(law: str, ctl, gains: dict, n_vr: int):
@@ -235,11 +314,6 @@ def run_native(controller: str, ctl, gains: dict, plant: Plant, reference, n_ste
                          0 if noise is None else noise.size, ctypes.byref(rec),
                          ctypes.byref(done), msg, len(msg))
     wall = time.perf_counter() - wall0
-    if rc != 0:
-        text = msg.value.decode(errors="replace")
-        kind = {_EPHYSICS: PhysicsError, _EINPUT: ConfigError}.get(rc, FMUError)
-        raise kind(
-            f"native loop stopped after {done.value} of {n_steps} periods: {text}")
     columns = {"t_s": np.arange(n_steps) * plant.ts, "ref_deg": ref[:n_steps].copy(),
                "y_deg": cols["y"], "u_mpa": cols["u"], "p_a_cmd_mpa": cols["p_a"],
                "p_p_cmd_mpa": cols["p_p"], "e_k_deg": cols["e"], "s_k_deg": cols["s"],
@@ -251,4 +325,11 @@ def run_native(controller: str, ctl, gains: dict, plant: Plant, reference, n_ste
             "reference": reference.name,
             "sim_s": n_steps * plant.ts, "wall_s": wall, "engine": "native"}
     info.update(meta or {})
+    if rc != 0:
+        text = msg.value.decode(errors="replace")
+        kind = {_EPHYSICS: PhysicsError, _EINPUT: ConfigError}.get(rc, FMUError)
+        exc = kind(f"native loop stopped after {done.value} of {n_steps} periods: {text}")
+        attach_partial(exc, RunRecord(columns, info).head(done.value, f"{kind.__name__}: "
+                                                                       f"{text}"))
+        raise exc
     return RunRecord(columns, info)
