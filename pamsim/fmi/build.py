@@ -21,7 +21,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..errors import PamsimError
+from ..errors import ConfigError, PamsimError
+from ..outputs import replacing
 from ..resources import fmu_source_dir
 from .description import (
     HEADERS,
@@ -74,9 +75,16 @@ def exported_functions(fmi_version: int) -> list[str]:
 
 
 def find_compiler() -> str:
-    """The system C compiler: $CC, cc, gcc or clang, the first found."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
+    """The system C compiler: $CC when it is set (ConfigError if it is not found: it is
+    never silently replaced), else cc, gcc or clang, the first found."""
+    cc = os.environ.get("CC", "").strip()
+    if cc:
+        if shutil.which(cc.split()[0]):
+            return cc.split()[0]
+        raise ConfigError(f"$CC is {cc!r}, and no such compiler is found (PATH); install it, "
+                          f"fix CC, or unset it to use cc, gcc or clang")
+    for name in ("cc", "gcc", "clang"):
+        if shutil.which(name):
             return name
     raise FMUBuildError("no C compiler found (tried $CC, cc, gcc, clang)")
 
@@ -213,10 +221,8 @@ def platform_dir(root: Path, fmi_version: int, platform: str = "linux64") -> Pat
 def zip_fmu(root: Path, out_dir: Path, ident: str) -> Path:
     """Zip the tree ``root`` into ``out_dir/<ident>.fmu`` (written whole, then renamed)."""
     target = out_dir / f"{ident}.fmu"
-    tmp_zip = out_dir / f".{ident}.fmu.tmp"
-    with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as zf:
+    with replacing(target) as tmp_zip, zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(root.rglob("*")):
             if path.is_file():
                 zf.write(path, path.relative_to(root).as_posix())
-    os.replace(tmp_zip, target)
     return target

@@ -20,6 +20,7 @@ import numpy as np
 from controllers import PAPER_TS
 
 from ..errors import ConfigError, PhysicsError, as_float
+from ..mujoco_log import quiet as quiet_mujoco
 from ..pressure import P0_MPA, split
 from ..units import DEG, MPA
 from .mjcf_model import build_model
@@ -94,6 +95,7 @@ class Plant:
                  python_rate: str = "control") -> None:
         import mujoco  # heavy: kept off the import path of pamsim
 
+        quiet_mujoco()  # its warnings end the run in one line, not on stdout and in a file
         self._mj = mujoco
         if python_rate not in ("control", "physics"):
             raise ConfigError(f"python_rate must be 'control' or 'physics', got {python_rate!r}")

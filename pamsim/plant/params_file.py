@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ import tomli_w
 
 from controllers import PAPER_TS
 
+from ..checks import read_toml
 from ..errors import ConfigError
 from .mujoco_plant import PHYSICS_SUBSTEPS
 from .params import PlantParams
@@ -93,18 +93,7 @@ def params_from_dict(doc: Mapping[str, Any], source: str = "<plant parameters>",
 
 def load_params(path, base: PlantParams | None = None) -> PlantParams:
     """Read a plant-parameter TOML file (ConfigError naming the file and key otherwise)."""
-    path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f"plant parameters {str(path)!r} is a folder, expected a .toml file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:  # a binary file is not UTF-8
-        raise ConfigError(f"cannot read plant parameters {str(path)!r}: "
-                          f"{getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        doc = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    doc = read_toml(path, "plant parameters")
     return params_from_dict(doc, str(path), base)
 
 
