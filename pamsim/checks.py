@@ -56,12 +56,19 @@ def _limit(folder: Path, name: str, default: int) -> int:
         return default
 
 
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except OSError:  # a name too long for the file system
+        return False
+
+
 def check_name(path, what: str) -> Path:
     """ConfigError if a part of ``path`` is longer than its file system allows (255
     bytes on most) or the whole of it longer than the system's path limit."""
     path = Path(path)
     p = path.absolute()
-    while not p.exists() and p != p.parent:
+    while not _exists(p) and p != p.parent:
         p = p.parent
     folder = p if p.is_dir() else p.parent
     name_max = _limit(folder, "PC_NAME_MAX", 255)

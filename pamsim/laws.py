@@ -27,6 +27,7 @@ from .fmi.archive import check_archive, fmu_file
 from .fmi.controller import FMUController
 from .fmi.foreign import FMUMap, MappedFMUController
 from .plugins import PYTHON_PREFIX, load_python_controller, parse_assignments
+from .pressure import P_MAX_MPA
 from .resources import data_file
 
 __all__ = ["LAW_NAMES", "PAPER_LAW_NAMES", "BASELINE_NAMES", "FMU_PREFIX", "PYTHON_PREFIX",
@@ -131,9 +132,20 @@ def _fmu(spec: str, model: SOPDTModel, params: dict, p0_mpa, fmu_map):
     return FMUController(path, model=model, **params)
 
 
+def _check_limits(spec: str, params: dict, valve_max_mpa: float) -> None:
+    """ConfigError for a u_min or u_max beyond what the valves can give at all."""
+    for key in ("u_min", "u_max"):
+        value = params.get(key)
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and \
+                abs(value) > valve_max_mpa:
+            raise ConfigError(f"{spec}: {key}={value!r} MPa is beyond the valves: they give "
+                              f"0 to {valve_max_mpa:g} MPa per muscle, so no differential "
+                              f"pressure is larger than {valve_max_mpa:g} MPa")
+
+
 def make_controller(spec: str, model: SOPDTModel, params: dict | None = None, *,
                     p0_mpa: float | None = None, fmu_map: FMUMap | str | None = None,
-                    period_s: float | None = None):
+                    period_s: float | None = None, valve_max_mpa: float = P_MAX_MPA):
     """A controller by name, designed on ``model``.
 
     Parameters
@@ -156,6 +168,9 @@ def make_controller(spec: str, model: SOPDTModel, params: dict | None = None, *,
         laws: their disturbance memory), one of pamsim's FMUs and a Python controller
         with a ``period_s`` keyword get it unless ``params`` sets it; a mapped FMU
         does not.
+    valve_max_mpa : float
+        The valves' upper pressure [MPa]: a built-in law's or pamsim FMU's ``u_min`` or
+        ``u_max`` beyond it is refused (the valves cannot give it).
     """
     params = dict(params or {})
     check_controller_name(spec)
@@ -165,6 +180,8 @@ def make_controller(spec: str, model: SOPDTModel, params: dict | None = None, *,
         spec in LAWS and PERIOD_KEY in law_parameters(spec)))
     if period_s is not None and takes_period:
         params.setdefault(PERIOD_KEY, period_s)
+    if fmu_map is None and not spec.startswith(PYTHON_PREFIX):
+        _check_limits(spec, params, valve_max_mpa)
     if spec.startswith(FMU_PREFIX):
         return _fmu(spec, model, params, p0_mpa, fmu_map)
     if spec.startswith(PYTHON_PREFIX):

@@ -93,6 +93,9 @@ def parse_assignments(items, what: str = "--gain", convert: bool = True) -> dict
             raise ConfigError(f"{what} {key} is given twice")
         value = value.strip()
         out[key] = parse_value(value) if convert else value
+        if isinstance(out[key], int) and abs(out[key]) > sys.float_info.max:
+            raise ConfigError(f"{what} {key}={shown(out[key])}: a number beyond the range "
+                              f"of a float ({sys.float_info.max:.3g})")
     return out
 
 

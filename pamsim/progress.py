@@ -13,8 +13,11 @@ from tqdm import tqdm
 __all__ = ["bar"]
 
 
-def bar(total: int | None, desc: str, *, enabled: bool = True, unit: str = "run") -> tqdm:
+def bar(total: int | None, desc: str, *, enabled: bool = True, unit: str = "run",
+        delay: float = 0.0) -> tqdm:
     """A tqdm bar of ``total`` items on stderr; a silent one off a terminal or if not
-    ``enabled``. Use ``update(1)`` per item and ``close()`` (or ``with``)."""
+    ``enabled``; shown only after ``delay`` seconds when given. Use ``update(1)`` per
+    item and ``close()`` (or ``with``)."""
     return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False,
-                dynamic_ncols=True, disable=not (enabled and sys.stderr.isatty()))
+                dynamic_ncols=True, disable=not (enabled and sys.stderr.isatty()),
+                delay=delay)

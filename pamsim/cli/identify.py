@@ -21,7 +21,14 @@ import sys
 import time
 from pathlib import Path
 
-from ..checks import IMAGE_SUFFIXES, finite_float, nonnegative_int, output_file
+from ..checks import (
+    IMAGE_SUFFIXES,
+    check_workers,
+    finite_float,
+    input_file,
+    nonnegative_int,
+    output_file,
+)
 from ..errors import ConfigError
 from ..identification.plausible import model_warnings
 from ..identification.report import plot_fits, table2_markdown, text_table
@@ -64,8 +71,12 @@ def _check_flags(args: argparse.Namespace) -> None:
             what = "a TDMS channel or group" if kind == ".csv" else "a CSV column"
             raise ConfigError(f"{listed(wrong, 'names', 'name')} {what}; {str(args.data)!r} "
                               f"is a {kind} file")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None:
+        check_workers(args.workers)
+    if args.plant == "linear" and args.seed is not None and not args.noise_deg:
+        raise ConfigError("--seed seeds the linear plant's measurement noise, and there is "
+                          "none without --noise-deg (the MuJoCo plant's sensor noise is "
+                          "seeded with --plant mujoco)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,7 +87,10 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if args.data is not None:
         columns = {k: getattr(args, k) for k in _DATA_ONLY if getattr(args, k) is not None}
-        report = identify_data(args.data, d_min=args.d_min, d_max=args.d_max, **columns)
+        input_file(args.data, "--data")
+        with bar(None, "identify: fitting", unit="step", delay=2.0) as pbar:  # long records
+            report = identify_data(args.data, d_min=args.d_min, d_max=args.d_max,
+                                   progress=lambda: pbar.update(1), **columns)
         print(_line(report.chosen), file=sys.stderr)
     else:
         with bar(len(paper_experiments()), "identify", unit="experiment") as pbar:

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checks import finite_float, input_file, output_file
+from ..checks import check_workers, finite_float, input_file, output_file
 from ..docblocks import replace_block
 from ..errors import ConfigError
 from ..identification.estimator import fit_sopdt
@@ -127,8 +127,8 @@ def _check_flags(args: argparse.Namespace) -> None:
                           "does not apply to --data")
     if args.load is not None:
         check_load(args.load, what="--load")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None:
+        check_workers(args.workers)
     if args.write is not None:
         input_file(args.write, "--write", writable=True)
     if not args.check:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from controllers import PAPER_TS
 
-from ..checks import check_run_length, output_dir
+from ..checks import check_run_length, check_workers, output_dir
 from ..errors import ConfigError
 from ..recording.viewer import viewer_command
 from ..studies.reproduce import reproduce
@@ -21,8 +21,7 @@ __all__ = ["register", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args.workers)
     if args.cycles < 1:
         raise ConfigError(f"--cycles must be >= 1, got {args.cycles}")
     if args.warmup_cycles < 0:

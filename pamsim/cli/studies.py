@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..checks import input_file, output_file
+from ..checks import check_workers, input_file, output_file
 from ..docblocks import read_block, replace_block
 from ..errors import ConfigError
 from ..laws import TUNED_FILE
@@ -22,8 +22,7 @@ __all__ = ["register", "run_tune", "run_robustness"]
 def run_tune(args: argparse.Namespace) -> int:
     out = args.out or data_file(TUNED_FILE)
     output_file(out, "--out", suffixes=(".json",))
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args.workers)
     doc = tune.search(args.workers, params=plant_params(args))
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(json.dumps(doc, indent=1) + "\n")

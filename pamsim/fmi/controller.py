@@ -96,6 +96,20 @@ def controller_values(law: str, model: SOPDTModel, params: dict) -> dict:
     return values
 
 
+def _loaded(make, name: str):
+    """fmpy's slave object, its shared library loaded; ConfigError when the binary cannot
+    be loaded here (fmpy raises a bare Exception for that)."""
+    try:
+        return make()
+    except OSError as exc:
+        raise ConfigError(f"{name}: its binary cannot be loaded here: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - fmpy's "Failed to load shared library"
+        if "shared library" not in str(exc):
+            raise
+        text = " ".join(str(exc).split())
+        raise ConfigError(f"{name}: its binary cannot be loaded here: {text}") from None
+
+
 def open_slave(md, unzip_dir, name: str, messages: list[str]):
     """Instantiate a co-simulation FMU (FMI 2 or 3) whose log goes to ``messages``.
 
@@ -122,8 +136,8 @@ def open_slave(md, unzip_dir, name: str, messages: list[str]):
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         # fmpy.logging.addLoggerProxy is not used: it keeps one process-wide pointer to
         # the last Python logger, which would dangle once this controller is gone.
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=name,
-                        instanceName=name)
+        fmu = _loaded(lambda: FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                                        modelIdentifier=name, instanceName=name), name)
         fmu.instantiate(callbacks=cb)
         return fmu, cb
     from fmpy.fmi3 import FMU3Slave  # heavy: kept off the import path of pamsim
@@ -131,8 +145,8 @@ def open_slave(md, unzip_dir, name: str, messages: list[str]):
     def log_message(env, status, category, message):
         messages.append(message.decode("utf-8", "replace"))
 
-    fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=name,
-                    instanceName=name)
+    fmu = _loaded(lambda: FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                                    modelIdentifier=name, instanceName=name), name)
     fmu.instantiate(logMessage=log_message)
     return fmu, log_message
 

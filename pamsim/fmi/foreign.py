@@ -22,6 +22,7 @@ import shutil
 import warnings
 import weakref
 import zipfile
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -141,8 +142,8 @@ def inspect_fmu(path) -> tuple[object, list[str]]:
     if md.coSimulation is None:
         raise _fatal(path, "has no co-simulation interface (a model-exchange FMU needs a "
                            "solver; export it for co-simulation)")
-    names = [v.name for v in md.modelVariables]
-    twice = sorted({n for n in names if names.count(n) > 1})
+    counts = Counter(v.name for v in md.modelVariables)  # linear in the variables
+    twice = sorted(n for n, c in counts.items() if c > 1)
     if twice:
         raise _fatal(path, f"variable name(s) {', '.join(twice)} used more than once")
     plat = fmpy.platform if md.fmiVersion.startswith("2") else fmpy.platform_tuple

@@ -12,7 +12,13 @@ from nptdms import TdmsFile
 from ..errors import DataError
 from .plausible import check_sample_time
 
-__all__ = ["load_csv", "load_tdms"]
+__all__ = ["load_csv", "load_tdms", "MAX_RECORD_ROWS"]
+
+#: Most rows (samples) a record may have: reading a CSV takes about 0.7 kB of memory a
+#: row and the fit about 150 us a row, so a million rows are about 700 MB and a few
+#: minutes (with a progress bar); that is 83 minutes at the paper's 5 ms, where an
+#: identification experiment lasts tens of seconds.
+MAX_RECORD_ROWS = 1_000_000
 
 #: Relative spread of the time steps accepted as uniform sampling.
 _TS_RTOL = 0.01
@@ -60,6 +66,22 @@ def _decode(raw: bytes, path: Path) -> str:
                         f"as UTF-8 CSV") from None
 
 
+def _check_rows(n: int, path: Path) -> None:
+    if n > MAX_RECORD_ROWS:
+        raise DataError(f"{str(path)!r} has {n:,} rows; a record may have at most "
+                        f"{MAX_RECORD_ROWS:,} (reading takes about 0.7 kB of memory a row "
+                        f"and the fit about 150 us a row: {MAX_RECORD_ROWS:,} rows are "
+                        f"about 700 MB and 3 minutes); cut it into experiments")
+
+
+def _count_lines(path: Path) -> int:
+    n = 0
+    with path.open("rb") as f:
+        while chunk := f.read(1 << 20):
+            n += chunk.count(b"\n")
+    return n
+
+
 def load_csv(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
              ts: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Read ``u`` [MPa], ``y`` [deg] and the sample time [s] from a CSV file with a header.
@@ -70,6 +92,7 @@ def load_csv(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
     """
     path = Path(path)
     try:
+        _check_rows(_count_lines(path) - 1, path)  # counted before anything is parsed
         raw = path.read_bytes()
     except OSError as exc:
         raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
@@ -152,6 +175,7 @@ def load_tdms(path, *, group: str | None = None, u_channel: str = "u", y_channel
         return grp[name]
 
     u_ch, y_ch = channel(u_channel), channel(y_channel)
+    _check_rows(max(len(u_ch), len(y_ch)), path)
     u = np.asarray(u_ch[:], dtype=float)
     y = np.asarray(y_ch[:], dtype=float)
     if u.size != y.size:

@@ -290,7 +290,8 @@ def _refine(theta0: np.ndarray, d: int, u: np.ndarray, y: np.ndarray,
 
 
 def _search(u: np.ndarray, y: np.ndarray, linear: dict[int, tuple[np.ndarray, float]],
-            d_min: int, d_max: int, same_sign_b: bool) -> tuple[np.ndarray, float, int]:
+            d_min: int, d_max: int, same_sign_b: bool, _refine=_refine
+            ) -> tuple[np.ndarray, float, int]:
     """Output-error search over the dead time, from the linear stage's estimates.
 
     Under noise the linear stage ranks dead times only roughly, and the output-error
@@ -322,7 +323,8 @@ def _search(u: np.ndarray, y: np.ndarray, linear: dict[int, tuple[np.ndarray, fl
 
 
 def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool = True,
-              same_sign_b: bool = True, sm_iterations: int = SM_ITERATIONS) -> SOPDTFit:
+              same_sign_b: bool = True, sm_iterations: int = SM_ITERATIONS,
+              progress=None) -> SOPDTFit:
     """Identify eq. 4 (n = m = 2) with its dead time from one record.
 
     Parameters
@@ -342,6 +344,9 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
         negative real axis); ``False`` leaves them free.
     sm_iterations : int
         Steiglitz-McBride passes after each ARX fit (0 for plain ARX).
+    progress : callable, optional
+        Called without arguments after each dead time's linear fit and each refinement
+        (a long record takes minutes: about 150 us a sample).
 
     Returns
     -------
@@ -366,9 +371,11 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
     offset = _rest_offset(u, y)
     y0 = y - offset
 
+    tick = progress or (lambda: None)
     finite: dict[int, tuple[np.ndarray, float]] = {}
     for d in range(d_min, d_max + 1):
         found = _arx(u, y0, d, sm_iterations)
+        tick()
         if found is not None and math.isfinite(found[1]):
             finite[d] = found
     if not finite:
@@ -380,7 +387,11 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
 
     exact = cost <= (_EXACT_REL * np.ptp(y0)) ** 2 * y0.size
     if refine and not exact:
-        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b)
+        def refine_one(*args, **kwargs):
+            tick()
+            return _refine(*args, **kwargs)
+
+        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b, refine_one)
 
     try:
         model = SOPDTModel(a1=float(theta[0]), a2=float(theta[1]), b1=float(theta[2]),

@@ -12,9 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +22,7 @@ from controllers import MODEL_PARAMS, ParameterError
 
 from ..errors import ConfigError, DataError
 from ..plant.factory import DEFAULT_SEED, PlantFactory
+from ..workers import WorkerPool
 from .data import load_csv, load_tdms
 from .estimator import SOPDTFit, fit_sopdt
 from .signals import CHOSEN_EXPERIMENT, Experiment, paper_experiments
@@ -71,8 +70,10 @@ def run_experiment(plant_factory: Callable[[], Any], experiment: Experiment,
     """Run one experiment on a fresh plant from ``plant_factory()`` and fit it.
 
     The plant is reset to 0 deg; ``y[0]`` is the reading after the reset and
-    ``y[k+1] = plant.step(u[k])``, so ``u[-1]`` is never applied. Top level, so that a
-    process pool can call it with a picklable factory.
+    ``y[k+1] = plant.step(u[k])``, so ``u[-1]`` is never applied. A plant that says what
+    it applied (``u_applied``: the linear plant clips at the valves' range) has that
+    recorded as the input. Top level, so that a process pool can call it with a
+    picklable factory.
     """
     start = time.perf_counter()
     plant = plant_factory()
@@ -83,6 +84,8 @@ def run_experiment(plant_factory: Callable[[], Any], experiment: Experiment,
     step = plant.step
     for k in range(u.size - 1):
         y[k + 1] = step(float(u[k]))
+    if hasattr(plant, "u_applied"):  # what the valves gave, not what was asked
+        u = np.clip(u, -plant.u_limit_mpa, plant.u_limit_mpa)
     ran = time.perf_counter()
     fit = fit_sopdt(u, y, ts, d_min=d_min, d_max=d_max)
     end = time.perf_counter()
@@ -175,7 +178,7 @@ def run_experiments(plant_factory: Callable[[], Any],
         Dead-time search range [samples].
     map_fn : callable
         ``map``-like function over argument tuples; e.g. ``executor.map`` of a
-        ``ProcessPoolExecutor`` to run the experiments in parallel.
+        :class:`pamsim.workers.WorkerPool` to run the experiments in parallel.
     progress : callable, optional
         Called with each result as it arrives.
     """
@@ -190,11 +193,12 @@ def run_experiments(plant_factory: Callable[[], Any],
     return report_from_fits(results)
 
 
-def fit_record(name: str, u, y, ts: float, *, d_min: int = 0, d_max: int = 60
-               ) -> IdentificationReport:
-    """Fit one recorded experiment and wrap it as a report (sd zero, chosen = it)."""
+def fit_record(name: str, u, y, ts: float, *, d_min: int = 0, d_max: int = 60,
+               progress=None) -> IdentificationReport:
+    """Fit one recorded experiment and wrap it as a report (sd zero, chosen = it);
+    ``progress()`` is called as the fit goes (:func:`~.estimator.fit_sopdt`)."""
     start = time.perf_counter()
-    fit = fit_sopdt(u, y, ts, d_min=d_min, d_max=d_max)
+    fit = fit_sopdt(u, y, ts, d_min=d_min, d_max=d_max, progress=progress)
     res = ExperimentResult(name, float(ts), np.asarray(u, dtype=float),
                            np.asarray(y, dtype=float), fit, time.perf_counter() - start)
     return report_from_fits([res], chosen=name)
@@ -217,7 +221,7 @@ def identify(plant: str = "mujoco", load_kg: float = 0.0, *, params=None,
         raise ConfigError(f"workers must be >= 1, got {workers!r}")
     if workers == 1:
         return run_experiments(factory, d_min=d_min, d_max=d_max, progress=progress)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool:
+    with WorkerPool(min(workers, len(paper_experiments()))) as pool:
         return run_experiments(factory, d_min=d_min, d_max=d_max, map_fn=pool.map,
                                progress=progress)
 
@@ -225,9 +229,10 @@ def identify(plant: str = "mujoco", load_kg: float = 0.0, *, params=None,
 def identify_data(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
                   group: str | None = None, u_channel: str = "u", y_channel: str = "y",
                   t_channel: str | None = None, ts: float | None = None, d_min: int = 0,
-                  d_max: int = 60) -> IdentificationReport:
+                  d_max: int = 60, progress=None) -> IdentificationReport:
     """Fit one recorded experiment (``.csv`` or ``.tdms``); the report is named after the
-    file. CSV columns and TDMS channels are chosen by name (:mod:`.data`)."""
+    file. CSV columns and TDMS channels are chosen by name (:mod:`.data`), and a record
+    has at most :data:`~.data.MAX_RECORD_ROWS` rows; ``progress()`` as the fit goes."""
     path = Path(path)
     if path.is_dir():
         raise DataError(f"data file {str(path)!r} is a folder; expected a .csv or .tdms file")
@@ -242,4 +247,4 @@ def identify_data(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
     else:
         raise DataError(f"unknown data format {suffix!r} of {str(path)!r}; expected .csv or "
                         f".tdms")
-    return fit_record(path.name, u, y, sample, d_min=d_min, d_max=d_max)
+    return fit_record(path.name, u, y, sample, d_min=d_min, d_max=d_max, progress=progress)

@@ -13,9 +13,14 @@ import numpy as np
 from controllers import SOPDTModel
 
 from ..errors import ConfigError
-from ..pressure import differential, split
+from ..pressure import P0_MPA, P_MAX_MPA, differential, split
 
-__all__ = ["LinearPlant"]
+__all__ = ["LinearPlant", "U_LIMIT_MPA"]
+
+#: The largest differential pressure the valves give around P0 [MPa] (eq. 3 with
+#: Table 1's P0 and the valves' 0.9 MPa): beyond it one muscle is full and the other
+#: empty, so a larger command changes nothing.
+U_LIMIT_MPA = P_MAX_MPA - P0_MPA
 
 
 class LinearPlant:
@@ -38,15 +43,23 @@ class LinearPlant:
         model knows only the differential pressure, so the defaults (10 and 20 MPa)
         are chosen so that the split never clips for ``|u| <= 10`` MPa and
         :meth:`step_pressures` hands the plant exactly the controller's ``u``.
+    u_limit_mpa : float
+        The valves' range: the plant applies ``u`` clipped to ``[-u_limit, u_limit]``
+        [MPa] (default :data:`U_LIMIT_MPA`), as the rig's valves do; ``u_applied`` is
+        the last one applied.
     """
 
     def __init__(self, model: SOPDTModel, gain: float = 1.0, d: int | None = None,
                  noise_deg: float = 0.0, seed: int | None = None, p0_mpa: float = 10.0,
-                 p_max_mpa: float = 20.0) -> None:
+                 p_max_mpa: float = 20.0, u_limit_mpa: float = U_LIMIT_MPA) -> None:
         if not (math.isfinite(gain) and gain > 0):
             raise ConfigError(f"gain must be > 0, got {gain!r}")
         if noise_deg < 0 or not math.isfinite(noise_deg):
             raise ConfigError(f"noise_deg must be >= 0, got {noise_deg!r}")
+        if not (math.isfinite(u_limit_mpa) and u_limit_mpa > 0):
+            raise ConfigError(f"u_limit_mpa must be > 0, got {u_limit_mpa!r}")
+        self.u_limit_mpa = float(u_limit_mpa)
+        self.u_applied = 0.0
         self.model = model if d is None else model.replace(d=d)
         self.gain = float(gain)
         # the plant's own coefficients: the model's with the input gain scaled
@@ -77,10 +90,13 @@ class LinearPlant:
         return self._y
 
     def step(self, delta_p_mpa: float) -> float:
-        """Apply ``u_k`` for one period; return the measured angle at k+1 [deg]."""
+        """Apply ``u_k``, clipped to the valves' range, for one period; return the
+        measured angle at k+1 [deg]."""
         u = float(delta_p_mpa)
         if not math.isfinite(u):
             raise ConfigError(f"differential pressure must be finite, got {delta_p_mpa!r} MPa")
+        u = min(max(u, -self.u_limit_mpa), self.u_limit_mpa)
+        self.u_applied = u
         m, n = self._plant_model, self._u.size
         self._u[self._pos] = u
         u_d = self._u[(self._pos - m.d) % n]

@@ -22,18 +22,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 from controllers import PAPER_TS
 
+from ..checks import input_file
 from ..errors import DataError
 from ..identification.data import load_csv, load_tdms
 from ..rig.logger import LOG_COLUMNS, load_log
+from ..workers import WorkerPool
 from .calibration import FITTED, PRESLIP_RATIOS
 from .mujoco_plant import PHYSICS_SUBSTEPS, Plant
 from .params import PlantParams
@@ -93,6 +93,7 @@ def load_record(path, *, load_kg: float = 0.0, **columns) -> Record:
     path = Path(path)
     if path.is_dir():
         raise DataError(f"record {str(path)!r} is a folder; expected a .csv or .tdms file")
+    input_file(path, "record")  # a fifo, a device or a missing file, named
     suffix = path.suffix.lower()
     if suffix == ".csv" and _is_rig_log(path):
         rec = load_log(path)
@@ -247,8 +248,7 @@ def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
     say = progress or (lambda s: None)
     count = [0]
     dt = records[0].ts / PHYSICS_SUBSTEPS
-    pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"))
-            if workers > 1 else None)
+    pool = WorkerPool(workers) if workers > 1 else None
 
     def resid_many(jobs):
         count[0] += len(jobs)
@@ -284,7 +284,7 @@ def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
         p = fit(dataclasses.replace(p, transport_delay_s=whole), len(FITTED), 30)
     finally:
         if pool is not None:
-            pool.shutdown()
+            pool.close()
     rms = {}
     for r in records:
         e = simulate(p, r) - (r.y - r.rest_deg)

@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..checks import input_file
 from ..errors import ConfigError
 from .series import TIMELINE
 
@@ -55,10 +56,8 @@ def viewer_command(paths: Iterable[str | Path]) -> list[str]:
             if not found:
                 raise ConfigError(f"no .rrd file in folder {str(p)!r}")
             files += [str(f) for f in found]
-        elif p.is_file():
-            files.append(str(p))
-        else:
-            raise ConfigError(f"recording {str(p)!r} does not exist")
+        else:  # a file: a fifo, a device or a missing one is named
+            files.append(str(input_file(p, "recording")))
     if not files:
         raise ConfigError("give at least one .rrd file or folder")
     for f in files:

@@ -17,6 +17,7 @@ from controllers import MODEL_PARAMS, PAPER_MODEL, PAPER_TS, SOPDTModel
 from ..checks import read_toml
 from ..errors import ConfigError
 from ..hardware import ADC_RANGE_V, POT_SUPPLY_V, pot_offset_deg, pot_scale_deg_per_v
+from ..outputs import replacing
 from ..pressure import P0_MPA, P_MAX_MPA
 
 __all__ = ["RigConfig", "LoopConfig", "SensorConfig", "CalibrationConfig", "ValveConfig",
@@ -395,7 +396,9 @@ def write_calibration(path, scale_deg_per_v: float, offset_deg: float,
     when = when or datetime.now(UTC)
     values = {"scale_deg_per_v": float(scale_deg_per_v), "offset_deg": float(offset_deg),
               "calibrated": True, "calibrated_utc": when.strftime("%Y-%m-%dT%H:%M:%SZ")}
-    text = path.read_text()
+    raw = path.read_bytes()
+    bom = raw.startswith(b"\xef\xbb\xbf")  # kept as the file had it
+    text = raw.decode("utf-8-sig")
     new_text = _set_keys_in_section(text, "calibration", values)
     try:
         cfg = parse_config(tomllib.loads(new_text), source=str(path))
@@ -407,7 +410,6 @@ def write_calibration(path, scale_deg_per_v: float, offset_deg: float,
         raise ConfigError(f"could not update [calibration] in {str(path)!r} in place; "
                           f"set scale_deg_per_v={values['scale_deg_per_v']!r} and "
                           f"offset_deg={values['offset_deg']!r} by hand")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(new_text)
-    tmp.replace(path)
+    with replacing(path) as tmp:
+        tmp.write_bytes((b"\xef\xbb\xbf" if bom else b"") + new_text.encode())
     return cfg

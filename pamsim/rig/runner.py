@@ -56,9 +56,10 @@ def build_controller(spec: str, cfg, params: dict | None = None, fmu_map=None,
     if is_builtin(name) or (name.startswith(FMU_PREFIX) and fmu_map is None):
         params = {"u_min": -span, "u_max": span, **params}
         return controller(name, cfg.model, params, p0_mpa=cfg.safety.p0_mpa,
-                          period_s=period_s, step_timeout_s=step_timeout_s)
+                          period_s=period_s, step_timeout_s=step_timeout_s,
+                          valve_max_mpa=cfg.safety.p_max_mpa)
     return controller(name, cfg.model, params, fmu_map=fmu_map, period_s=period_s,
-                      step_timeout_s=step_timeout_s)
+                      step_timeout_s=step_timeout_s, valve_max_mpa=cfg.safety.p_max_mpa)
 
 
 def build_dry_io(cfg, plant: str = "auto", pacing: bool = True, params=None):

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +21,7 @@ from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS
+from ..workers import WorkerPool
 from . import variants
 from .report import GAITS, SINES, paper_row, plot_bars, plot_group, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
@@ -50,6 +49,24 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
     keep = {k: rec.columns[k].astype(np.float32) for k in ("t_s", "ref_deg", "y_deg", "u_mpa")}
     return res.document, keep, {"warmup_steps": rec.meta["warmup_steps"],
                                 "gains": spec.gains_name}
+
+
+def _task(task: tuple) -> Any:
+    """Worker: one run (:func:`_run`) or the authority of one load."""
+    kind, arg = task
+    if kind == "run":
+        return _run(arg)
+    load, params = arg
+    return authority(load, params=params)
+
+
+def _task_name(task: tuple) -> str:
+    kind, arg = task
+    if kind == "run":
+        spec = arg[0]
+        return (f"the run {spec.scenario}, {spec.load_kg:g} kg, {spec.controller} "
+                f"({spec.gains_name})")
+    return f"the authority with {arg[0]:g} kg"
 
 
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[TrackSpec]:
@@ -112,19 +129,23 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     if rerun_dir is not None:
         Path(rerun_dir).mkdir(parents=True, exist_ok=True)
     tuned = load_tuned()
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=get_context("fork")) as pool:
+    # worker processes that end with the command (Ctrl-C, SIGTERM); a run whose worker
+    # dies is one line naming it
+    with WorkerPool(max(1, workers)) as pool:
         ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
         specs = _specs(ident.chosen.fit.model, cycles, warmup_cycles, params)
-        futures = [pool.submit(_run, (s, str(rerun_dir) if rerun_dir else None))
-                   for s in specs]
-        auth_futures = {load: pool.submit(authority, load, params=params) for load in LOADS_KG}
-        results = []
+        tasks = ([("run", (s, str(rerun_dir) if rerun_dir else None)) for s in specs]
+                 + [("authority", (load, params)) for load in LOADS_KG])
+        results, auth = [], {}
         with bar(len(specs), "reproduce", enabled=progress) as pbar:
-            for spec, fut in zip(specs, futures, strict=True):
-                results.append((spec, *fut.result()))
+            for task, out in zip(tasks, pool.map(_task, tasks, name=_task_name), strict=True):
+                if task[0] != "run":
+                    auth[task[1][0]] = out
+                    continue
+                spec = task[1][0]
+                results.append((spec, *out))
                 pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
                 pbar.update(1)
-        auth = {load: f.result() for load, f in auth_futures.items()}
     rows, retuned_rows, baseline_rows, variant_rows = [], [], [], []
     cols, vcols, warm = {}, {}, {}
     for spec, doc, keep, meta in results:

@@ -11,13 +11,12 @@ rewrites pamsim/data/tuned_gains.json, which ``pamsim reproduce`` and
 from __future__ import annotations
 
 import itertools
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 import numpy as np
 
 from ..progress import bar
 from ..trajectories import SCENARIOS
+from ..workers import WorkerPool
 from .track import LOADS_KG, TrackSpec, design_model, track
 
 __all__ = ["GRID", "SEARCH_SCENARIOS", "SEARCH_LOADS", "SEARCH_CYCLES", "search"]
@@ -47,7 +46,7 @@ def search(workers: int = 2, progress: bool = True, params=None) -> dict:
     out = {"description": (__doc__.split("\n\n")[1]).replace("\n", " "), "search": {}}
     jobs = {c: [dict(zip(g, vals, strict=True)) for vals in itertools.product(*g.values())]
             for c, g in GRID.items()}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool, \
+    with WorkerPool(workers) as pool, \
             bar(sum(map(len, jobs.values())), "tune", enabled=progress, unit="point") as pbar:
         for controller, points in jobs.items():
             scored = []
