@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, DataError, PamsimError
+from ..errors import ConfigError, DataError
 from ..loop import RunRecord
 from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
 from .scene import log_scene
 from .series import APPLICATION_ID, SERIES, TIMELINE, log_series, rerun_module
-from .viewer import rerun_executable
+from .viewer import ViewerError, rerun_executable
 
 __all__ = ["log_run", "check_recording_enabled", "rerun_disabled", "recording_path", "read_columns",
            "plot_recording", "RerunOptions", "FIGURE_PANELS", "ViewerError"]
@@ -58,10 +58,6 @@ def _default_name(meta: Mapping[str, Any]) -> str:
     if meta.get("controller"):
         parts.append(str(meta["controller"]))
     return " / ".join(parts)
-
-
-class ViewerError(PamsimError, RuntimeError):
-    """rerun's viewer did not start or could not be reached."""
 
 
 def check_recording_enabled(what: str = "the recording") -> None:
