@@ -18,6 +18,7 @@ This module imports nothing heavy: the command line installs it before anything 
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -90,7 +91,10 @@ def _die_with_parent() -> None:
 
 def child_setup(parent_pid: int) -> None:
     """Signal handling of a freshly forked child of ``parent_pid``: Ctrl-C ignored,
-    SIGTERM and SIGHUP raise :class:`Terminated`, SIGTERM when the parent dies."""
+    SIGTERM and SIGHUP raise :class:`Terminated`, SIGTERM when the parent dies, and no
+    Python traceback dumped on a crash (``faulthandler``, e.g. PYTHONFAULTHANDLER): the
+    parent says in one line how the child ended."""
+    faulthandler.disable()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     install()
     _die_with_parent()

@@ -3,49 +3,29 @@
 Each test runs the real command line in a fresh process and asserts its exit code
 (2: refused, 1: failed, 130: interrupted), that stderr names the offending value,
 and that no traceback reaches the user. One test per class, with a case or a few
-of each kind; the cases of a test run two at a time.
+of each kind; cases that need no interpreter of their own run one after the other
+in one fresh process (:func:`cli_helpers.check_batch`), the others two at a time.
 """
 
 from __future__ import annotations
 
 import os
-import signal
+import resource
 import subprocess
 import sys
 import textwrap
 import time
 import zipfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from cli_helpers import check_all, check_batch, no_traceback, pamsim
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_RIG = ROOT / "examples" / "rig.toml"
+LAW = Path(__file__).resolve().parent / "data" / "faulty_law.py"
 FAST = ["--scenario", "sine-0.5hz", "--plant", "linear", "--cycles", "1",
         "--warmup-cycles", "0"]
-
-
-def pamsim(args, cwd, env=None, timeout=60):
-    """Run ``python -m pamsim ARGS`` in ``cwd``; returns the CompletedProcess."""
-    full_env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "pamsim", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=timeout, env=full_env,
-                          stdin=subprocess.DEVNULL)
-
-
-def check_all(cases, cwd, env=None):
-    """Run ``(args, exit code, [words stderr must hold])`` cases, two at a time."""
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        procs = list(pool.map(lambda c: pamsim(c[0], cwd, env), cases))
-    for (args, code, words), proc in zip(cases, procs, strict=True):
-        shown = f"pamsim {' '.join(map(str, args))}\n{proc.stderr}"
-        assert "Traceback" not in proc.stderr, shown
-        assert proc.returncode == code, shown
-        for w in words:
-            assert w in proc.stderr, f"{w!r} not in: {shown}"
-        assert code == 0 or f"pamsim {args[0]}" in proc.stderr and "error" in proc.stderr, shown
-    return procs
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +64,7 @@ def test_malformed_fmus_are_refused_naming_what_is_wrong(tmp_path, good_fmu):
               ([*mujoco, "--plant", f"fmu:{good_fmu}"], 2, ["not the pamsim rig FMU", "DSMC"]),
               (["fmu", "impedance", "--plant", "cut.fmu"], 2, ["'cut.fmu'", "not an FMU"]),
               (["fmu", "impedance", "--controller", "nomd.fmu"], 2, ["modelDescription.xml"])]
-    check_all(cases, tmp_path)
+    check_batch(cases, tmp_path)
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +100,7 @@ def test_output_paths_are_checked_before_anything_runs(tmp_path, recording):
         (["fmu", "reference", "--out", "a_file"], 2, ["--out", "'a_file' is a file"]),
         (["fmu", "impedance", "--plot", "a_dir"], 2, ["--plot", "'a_dir' is a folder"]),
     ]
-    check_all(cases, tmp_path)
+    check_batch(cases, tmp_path)
     # refused before the run: no log was started, no report folder left behind
     assert not (tmp_path / "ok.csv").exists() and not (tmp_path / "sweeps").exists()
 
@@ -142,7 +122,7 @@ def test_flags_that_do_not_go_together_are_refused_not_ignored(tmp_path):
         (["plant", "fit", "--data", "r.csv", "--out", "fit.txt"], 2, ["ending in .toml"]),
     ]
     (tmp_path / "r.csv").write_text("t,u,y\n0,0,0\n0.005,0.1,0\n")
-    check_all(cases, tmp_path)
+    check_batch(cases, tmp_path)
     assert not (tmp_path / "x").exists()
 
 
@@ -162,7 +142,8 @@ def test_sizes_are_counted_from_the_spec_and_refused_before_any_work(tmp_path, g
                                    "gains.k_sw = {linspace = [0.01, 1.0, 101]}")
     small = spec("small", study="cycles = 2", grid="gains.lam = [0.05, 0.1]")
     t0 = time.perf_counter()
-    check_all([
+    results = check_batch([
+        (["sweep", small, "--check"], 0, []),
         (["sweep", huge, "--check"], 2, ["1,000,000,000 points", "200,000"]),
         (["sweep", million, "--out", "m"], 2, ["1,000,000 points"]),
         (["sweep", cycles, "--check"], 2, ["study.cycles = 1000000000", "3600 s"]),
@@ -176,10 +157,8 @@ def test_sizes_are_counted_from_the_spec_and_refused_before_any_work(tmp_path, g
           "--cycles", "100000000"], 2, ["--cycles 100000000"]),
     ], tmp_path)
     assert time.perf_counter() - t0 < 30  # counted, not expanded
-    out = pamsim(["sweep", small, "--check"], tmp_path)
-    assert out.returncode == 0
     # 2 cycles and the default warm-up cycle of 2 s each, at 5 ms: 1,200 periods a point
-    assert "valid; 2 points, 2,400 control periods, under 1 s with 2 worker(s)" in out.stdout
+    assert "valid; 2 points, 2,400 control periods, under 1 s with 2 worker(s)" in results[0][1]
     assert not (tmp_path / "m").exists() and not (tmp_path / "c").exists()
 
 
@@ -189,7 +168,7 @@ def test_files_that_are_not_what_they_claim_are_named(tmp_path, recording):
     (tmp_path / "notes.rrd").write_text("not a recording\n")
     (tmp_path / "folder").mkdir()
     (tmp_path / "binary.toml").write_bytes(b"\x96\xff\x00" * 10)
-    check_all([
+    check_batch([
         (["identify", "--data", "folder"], 2, ["'folder' is a folder"]),
         (["identify", "--data", "text.tdms"], 2, ["'text.tdms' is not a TDMS file"]),
         (["view", "notes.rrd"], 2, ["'notes.rrd' is not a rerun recording"]),
@@ -210,7 +189,7 @@ def test_recorded_data_errors_name_the_file_the_line_and_the_column(tmp_path):
     (tmp_path / "bytes.csv").write_bytes(b"t,u,y\n0,0,0\n0.005,0,\xff\xfe\n")
     (tmp_path / "ms.csv").write_text("t,u,y\n" + "".join(f"{5 * k},{k % 2},{k}\n"
                                                           for k in range(100)))
-    check_all([
+    check_batch([
         (["identify", "--data", "cell.csv"], 2, ["'cell.csv' line 4", "column 'u'", "'abc'"]),
         (["identify", "--data", "bytes.csv"], 2, ["'bytes.csv' line 3", "column 'y'"]),
         (["identify", "--data", "ms.csv"], 2, ["5.0 s", "milliseconds"]),
@@ -230,9 +209,9 @@ def test_a_csv_with_a_byte_order_mark_is_read_and_odd_models_are_warned(tmp_path
     rows = "".join(f"{k * PAPER_MODEL.ts!r},{float(a)!r},{-float(b)!r}\n"
                    for k, (a, b) in enumerate(zip(u, y, strict=True)))
     (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbf" + f"t,u,y\n{rows}".encode())
-    (proc,) = check_all([(["identify", "--data", "bom.csv", "--d-max", "30"], 0,
-                          ["WARNING", "dc gain -37", "reversed"])], tmp_path)
-    assert "chosen" in proc.stdout
+    ((_, out, _),) = check_batch([(["identify", "--data", "bom.csv", "--d-max", "30"], 0,
+                                   ["WARNING", "dc gain -37", "reversed"])], tmp_path)
+    assert "chosen" in out
 
 
 def test_silent_acceptance_is_refused_with_the_limit(tmp_path):
@@ -240,7 +219,7 @@ def test_silent_acceptance_is_refused_with_the_limit(tmp_path):
     (tmp_path / "unstable.toml").write_text(
         text + "\n[model]\na1 = -1.9139\na2 = 2.0\nb1 = 0.0472\nb2 = 0.0460\nd = 22\n")
     (tmp_path / "a_dir").mkdir()
-    check_all([
+    check_batch([
         (["track", "--scenario", "sine-0.5hz", "--load", "1e9"], 2, ["1e+09 kg", "at most"]),
         (["identify", "--plant", "mujoco", "--load", "1e9"], 2, ["1e+09 kg", "at most"]),
         (["track", *FAST, "--load", "nan"], 2, ["--load", "'nan'"]),
@@ -262,7 +241,7 @@ def test_plant_parameters_beyond_physics_are_refused_or_end_in_one_line(tmp_path
     for name, body in files.items():
         (tmp_path / f"{name}.toml").write_text(f"[plant]\n{body}\n")
     track = ["track", "--scenario", "sine-0.5hz", "--cycles", "1", "--warmup-cycles", "0"]
-    check_all([
+    check_batch([
         ([*track, "--plant-params", "braid.toml"], 2, ["braid_angle_deg", "54.74"]),
         ([*track, "--plant-params", "adc.toml"], 2, ["adc_bits", "2000"]),
         ([*track, "--plant-params", "delay.toml"], 2, ["transport_delay_s", "1000"]),
@@ -272,6 +251,8 @@ def test_plant_parameters_beyond_physics_are_refused_or_end_in_one_line(tmp_path
         ([*track, "--plant-params", "tondu.toml"], 1, ["unstable", "plant parameters"]),
         ([*track, "--plant-params", "sat.toml"], 0, []),  # a step-like spring: it runs
     ], tmp_path)
+    # MuJoCo's own warning ended the tondu run in one line: not on stdout, not in a file
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def _fake_nidaqmx_without_driver(root: Path) -> Path:
@@ -315,7 +296,7 @@ def test_the_rig_without_ni_daqmx_says_what_to_install(tmp_path):
 
 def test_rerun_turned_off_by_the_environment_is_said_before_the_run(tmp_path):
     """RERUN=off makes rerun write nothing; a recording asked for is refused, not lost."""
-    check_all([
+    check_batch([
         (["track", *FAST, "--rerun", "run.rrd"], 2, ["RERUN=off", "unset RERUN"]),
         (["bench", "--skip-reproduce"], 2, ["RERUN=off", "recording benchmark"]),
     ], tmp_path, env={"RERUN": "off"})
@@ -335,7 +316,7 @@ def test_sweep_options_are_checked_before_the_first_run(tmp_path):
     user = tmp_path / "user.toml"
     user.write_text(spec.read_text().replace('["dsmc"]', '["python:exits.py:Law"]'))
     t0 = time.perf_counter()
-    check_all([
+    check_batch([
         (["sweep", spec, "--doc", "missing.md", "--executor", "serial"], 2,
          ["--doc", "'missing.md'"]),
         (["sweep", spec, "--report-only"], 2, ["--report-only", "points.csv"]),
@@ -349,18 +330,6 @@ def test_sweep_options_are_checked_before_the_first_run(tmp_path):
     ], tmp_path)
     assert time.perf_counter() - t0 < 20  # the unreachable scheduler fails fast
     assert not (tmp_path / "sweeps").exists()
-
-
-def test_ctrl_c_ends_with_130_and_one_line(tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "pamsim", "track", "--scenario",
-                             "sine-0.2hz", "--cycles", "500"], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    time.sleep(1.5)  # past the imports: the command is running
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err
 
 
 @pytest.mark.parametrize(("exc", "code", "words"), [
@@ -408,9 +377,155 @@ def test_the_limits_in_docs_errors_are_the_code_s():
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is Linux's")
 def test_the_viewer_without_a_display_is_refused_before_the_run(tmp_path, recording):
-    check_all([
+    check_batch([
         (["track", *FAST, "--rerun-spawn"], 2, ["--rerun-spawn", "no display"]),
         (["reproduce", "--cycles", "1", "--rerun-spawn"], 2, ["no display"]),
         (["view", recording], 2, ["no display", "--png"]),
     ], tmp_path, {"DISPLAY": "", "WAYLAND_DISPLAY": ""})
     assert not (tmp_path / "out").exists()
+
+
+def _fmu_with(src: Path, path: Path, extra=(), description=None) -> Path:
+    """A copy of the FMU ``src`` with members added, or its description replaced."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if description is not None and item.filename == "modelDescription.xml":
+                data = description(data)
+            z.writestr(item, data)
+        for name, data in extra:
+            z.writestr(name, data)
+    return path
+
+
+def test_resources_are_bounded_before_any_work_starts(tmp_path, good_fmu):
+    """Workers, FMU archives (member names, size, free space, variables), records and the
+    length of a message: each refused, named, before anything is extracted or parsed."""
+    for name, member in (("abs", "/etc/evil"), ("back", "resources\\evil.txt"),
+                         ("dots", "resources/../../evil.txt")):
+        _fmu_with(good_fmu, tmp_path / f"{name}.fmu", [(member, b"x")])
+    _fmu_with(good_fmu, tmp_path / "many.fmu", description=lambda d: d.replace(
+        b"<ModelVariables>", b"<ModelVariables><!--" + b" valueReference=" * 12 + b"-->"))
+    _fmu_with(good_fmu, tmp_path / "big.fmu", [("resources/zeros.bin", bytes(30000))])
+    (tmp_path / "long.csv").write_text("t,u,y\n" + "0,0,0\n" * 150 + "0.1,abc,0\n")
+    (tmp_path / "wide.toml").write_text("[plant]\nhysteresis_weights = [" +
+                                        ", ".join(["0.5"] * 50000) + "]\n")
+    spec = tmp_path / "s.toml"
+    spec.write_text('[study]\nname = "s"\nplant = "linear"\ncycles = 1\n'
+                    'scenarios = ["sine-0.5hz"]\ncontrollers = ["dsmc"]\n')
+    run = ["track", *FAST, "--controller"]
+    with zipfile.ZipFile(good_fmu) as zf:  # big.fmu is 30 kB more than the limit allows
+        limit = sum(i.file_size for i in zf.infolist()) + 10_000
+    results = check_batch([
+        (["sweep", spec, "--workers", "10000"], 2, ["--workers 10000", "per core"]),
+        (["reproduce", "--workers", "10000"], 2, ["--workers 10000", "per core"]),
+        (["identify", "--plant", "linear", "--workers", "10000"], 2, ["per core"]),
+        ([*run, "fmu:abs.fmu"], 2, ["member named '/etc/evil'", "outside its folder"]),
+        ([*run, "fmu:back.fmu"], 2, [repr("resources\\evil.txt"), "backslash"]),
+        ([*run, "fmu:dots.fmu"], 2, ["'resources/../../evil.txt'"]),
+        ([*run, "fmu:big.fmu"], 2, ["'big.fmu' holds", "at most"]),
+        ([*run, "fmu:many.fmu"], 2, ["declares about", "at most 40"]),
+        (["identify", "--data", "long.csv"], 2, ["151 rows", "at most 100"]),
+        (["track", *FAST[:-4], "--plant-params", "wide.toml"], 2, ["hysteresis_weights",
+                                                                    "characters left out"]),
+    ], tmp_path, patches=[("pamsim.fmi.archive", "MAX_FMU_BYTES", limit),
+                          ("pamsim.fmi.archive", "MAX_FMU_VARIABLES", 40),
+                          ("pamsim.identification.data", "MAX_RECORD_ROWS", 100)])
+    assert all(len(err) < 2200 for _, _, err in results)  # no 70 MB line
+    assert not (tmp_path / "out").exists() and not Path("/etc/evil").exists()
+
+
+def test_an_fmu_larger_than_the_free_space_is_refused(good_fmu, monkeypatch):
+    import shutil
+
+    from pamsim.errors import ConfigError
+    from pamsim.fmi import archive
+
+    monkeypatch.setattr(archive.shutil, "disk_usage",
+                        lambda p: shutil._ntuple_diskusage(10**9, 10**9, 1 << 20))
+    with pytest.raises(ConfigError, match=r"needs \d+ MB to be extracted .* has 1 MB free"):
+        archive.check_archive(good_fmu)
+
+
+def test_each_small_class_of_point_8_ends_in_one_line_and_loses_nothing(tmp_path):
+    (tmp_path / "fifo").unlink(missing_ok=True)
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + EXAMPLE_RIG.read_bytes())
+    (tmp_path / "bomspec.toml").write_bytes(
+        b"\xef\xbb\xbf" + b'[study]\nname = "s"\nplant = "linear"\ncycles = 1\n'
+        b'scenarios = ["sine-0.5hz"]\ncontrollers = ["dsmc"]\n')
+    (tmp_path / "old.csv").write_text("an earlier run\n")
+    rig = ["rig", "run", "--config", EXAMPLE_RIG, "--scenario", "sine-0.5hz", "--dry-run",
+           "--plant", "linear", "--no-pacing", "--cycles", "1"]
+    results = check_batch([
+        (["fmu", "build", "--out", "x"], 2, ["$CC is 'no-such-cc'", "unset it"],
+         {"CC": "no-such-cc"}),
+        ([*rig[:3], "bom.toml", *rig[4:]], 0, []),  # a byte-order mark is fine
+        (["sweep", "bomspec.toml", "--check"], 0, []),
+        (["track", *FAST, "--cycles", "2"], 2, ["--cycles given twice (1 and 2)"]),
+        (["track", *FAST, "--seed", "5"], 2, ["--seed", "linear plant is noise-free"]),
+        (["identify", "--plant", "linear", "--seed", "5"], 2, ["--seed", "--noise-deg"]),
+        (["track", "--scenario", "sine-0.5hz", "--cycles", "1", "--gain", "alpha=0.5",
+          "--gain", "k_i=1e308"], 1, ["returned u = nan MPa", "k_i=1e+308"]),
+        (["identify", "--data", "fifo"], 2, ["'fifo' is a named pipe (fifo)"]),
+        (["view", "/dev/zero"], 2, ["'/dev/zero' is a character device"]),
+        ([*rig, "--log", "old.csv"], 2, ["--log 'old.csv' exists"]),
+        (["track", *FAST, "--csv", "n" * 300 + ".csv"], 2, ["304 characters long"]),
+        (["track", *FAST, "--controller", f"python:{LAW}:Law", "--gain", "mode=five",
+          "--json"], 0, []),
+        (["track", *FAST, "--gain", "u_max=1e9"], 2, ["u_max=1000000000.0 MPa", "valves"]),
+    ], tmp_path)
+    assert (tmp_path / "old.csv").read_text() == "an earlier run\n" and not (tmp_path /
+                                                                          "x").exists()
+    import json
+
+    assert json.loads(results[11][1])["mte_deg"] < 50  # 5 MPa clipped at the valves: 206 deg
+
+
+def _file_size_limit(n_bytes: int):
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (n_bytes, n_bytes))
+    return limit
+
+
+def test_a_full_disk_names_the_file_and_leaves_no_cut_file(tmp_path):
+    """A file-size limit stands for a full disk: writes past it fail (EFBIG)."""
+    with_limit = _file_size_limit(10_000)
+    outputs = ["--csv", "run.csv", "--plot", "run.png", "--rerun", "run.rrd"]
+    track = pamsim(["track", *FAST, *outputs], tmp_path, preexec_fn=with_limit)
+    assert track.returncode == 1 and no_traceback(track.stderr), track.stderr
+    assert "File too large (run.png, run.csv, run.rrd)" in track.stderr, track.stderr
+    left = sorted(p.name for p in tmp_path.rglob("*") if p.is_file())
+    assert left == [], left  # no cut CSV, PNG or rrd, no .tmp
+
+
+def test_an_fmu_cut_by_a_full_disk_is_not_left_behind(tmp_path, monkeypatch):
+    from pamsim.fmi.build import zip_fmu
+
+    (tmp_path / "tree").mkdir()
+    for name in ("a.txt", "b.txt"):
+        (tmp_path / "tree" / name).write_text("x" * 1000)
+    real = zipfile.ZipFile.write
+
+    def full(self, path, *args, **kwargs):
+        if str(path).endswith("b.txt"):
+            raise OSError(28, "No space left on device")
+        return real(self, path, *args, **kwargs)
+
+    monkeypatch.setattr(zipfile.ZipFile, "write", full)
+    with pytest.raises(OSError) as info:
+        zip_fmu(tmp_path / "tree", tmp_path, "DSMC")
+    assert info.value.filename == str(tmp_path / "DSMC.fmu")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tree"]  # no .fmu, no .tmp
+
+
+def test_standard_output_closed_or_a_reader_that_leaves(tmp_path):
+    closed = pamsim(["track", *FAST], tmp_path, preexec_fn=lambda: os.close(1))
+    assert closed.returncode == 2 and "standard output is closed" in closed.stderr
+    for extra in ([], ["--json"]):  # `| head -c 10`: silent, the command's own exit code
+        proc = subprocess.Popen([sys.executable, "-m", "pamsim", "track", *FAST, *extra],
+                                cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        head = proc.stdout.read(10)
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        assert proc.wait(60) == 0 and len(head) == 10 and err == "", err

@@ -118,6 +118,8 @@ def _run(args) -> int:
         return EXIT_FAILED
     except OSError as exc:  # the disk or the system refused during the run
         target = f" ({exc.filename})" if exc.filename else ""
+        if exc.filename2:  # a copy: the file written is the second
+            target = f" (writing {exc.filename2}, a copy of {exc.filename})"
         _say(name, f"error: {exc.strerror or exc}{target}")
         return EXIT_FAILED
     except Exception as exc:  # noqa: BLE001 - the last resort: a bug, not a traceback

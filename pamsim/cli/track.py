@@ -69,8 +69,10 @@ def _write(args, spec, record, plant, reason: str | None) -> list[Path]:
         if path is not None:
             mark(path, reason, record)
             written.append(path)
-    if failed:
-        raise failed[0]
+    if failed:  # each file that could not be written is named
+        first = failed[0]
+        raise OSError(first.errno, first.strerror,
+                      ", ".join(str(e.filename) for e in failed)) from None
     return written
 
 

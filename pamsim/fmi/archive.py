@@ -97,6 +97,10 @@ def _names(path: Path) -> list[str]:
     return names
 
 
+def _size(n: float) -> str:
+    return f"{n / 2**20:,.0f} MB" if n >= 2**20 else f"{n / 1024:,.0f} kB"
+
+
 def _check_members(shown: str, infos) -> None:
     """ConfigError for a member that would land outside the extraction folder, too many
     members, or more bytes than the limit or the temporary folder's free space."""
@@ -113,14 +117,13 @@ def _check_members(shown: str, infos) -> None:
                               f"outside its folder; the FMU is refused")
     total = sum(i.file_size for i in infos)
     if total > MAX_FMU_BYTES:
-        raise ConfigError(f"FMU {shown!r} holds {total / 2**20:,.0f} MB uncompressed; an FMU "
-                          f"may hold at most {MAX_FMU_BYTES / 2**20:,.0f} MB (each process "
-                          f"extracts a copy)")
+        raise ConfigError(f"FMU {shown!r} holds {_size(total)} uncompressed; an FMU may hold "
+                          f"at most {_size(MAX_FMU_BYTES)} (each process extracts a copy)")
     tmp = tempfile.gettempdir()
     free = shutil.disk_usage(tmp).free
     if total * 1.1 + (16 << 20) > free:
-        raise ConfigError(f"FMU {shown!r} needs {total / 2**20:,.0f} MB to be extracted and "
-                          f"the temporary folder {tmp!r} has {free / 2**20:,.0f} MB free")
+        raise ConfigError(f"FMU {shown!r} needs {_size(total * 1.1 + (16 << 20))} to be "
+                          f"extracted and the temporary folder {tmp!r} has {_size(free)} free")
 
 
 def _check_description(shown: str, zf: zipfile.ZipFile) -> None:
@@ -128,8 +131,8 @@ def _check_description(shown: str, zf: zipfile.ZipFile) -> None:
     counted before any XML parser reads it (one linear pass over its bytes)."""
     size = zf.getinfo("modelDescription.xml").file_size
     if size > MAX_DESCRIPTION_BYTES:
-        raise ConfigError(f"FMU {shown!r}: its modelDescription.xml is {size / 2**20:,.0f} MB; "
-                          f"at most {MAX_DESCRIPTION_BYTES / 2**20:,.0f} MB is read")
+        raise ConfigError(f"FMU {shown!r}: its modelDescription.xml is {_size(size)}; at most "
+                          f"{_size(MAX_DESCRIPTION_BYTES)} is read")
     n = zf.read("modelDescription.xml").count(b"valueReference=")
     if n > MAX_FMU_VARIABLES:
         raise ConfigError(f"FMU {shown!r} declares about {n:,} variables; pamsim reads at "

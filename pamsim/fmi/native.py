@@ -192,6 +192,9 @@ def native_library():
     if not _verified(path):
         try:
             build_native()
+            warnings.warn(f"the cached native loop {path} did not match its recorded digest "
+                          f"(cut short or damaged); it was built again", NativeFallback,
+                          stacklevel=2)
         except (FMUBuildError, OSError, ConfigError) as exc:
             say_fallback(f"the cached native loop {path} does not match its recorded "
                          f"digest and could not be built again ({' '.join(str(exc).split())})")

@@ -172,12 +172,18 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
         spec = replace(spec, **fields)
     spec.check()
     fmu_plant = spec.plant.startswith(FMU_PLANT_PREFIX)
-    # the rig FMU is the MuJoCo plant: design on the same identification
-    model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
+    plant = _make_plant(spec)  # first: an FMU that is not the rig is refused at once
     traj = scenario(spec.scenario)
-    ctl = build_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
-                           period_s=traj.period_s, step_timeout_s=spec.step_timeout_s)
-    plant = _make_plant(spec)
+    try:
+        # the rig FMU is the MuJoCo plant: design on the same identification
+        model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
+        ctl = build_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
+                               period_s=traj.period_s, step_timeout_s=spec.step_timeout_s)
+    except BaseException:
+        close = getattr(plant, "close", None)
+        if close is not None:
+            close()
+        raise
     period = traj.steps(plant.ts, 1)
     n, warm = (spec.cycles + spec.warmup_cycles) * period, spec.warmup_cycles * period
     meta = {"scenario": spec.scenario, "controller": spec.controller,
