@@ -357,12 +357,22 @@ def test_the_last_resort_guard_turns_anything_into_one_line(monkeypatch, capsys,
 
 def test_the_limits_in_docs_errors_are_the_code_s():
     from controllers.foi import MAX_MEMORY_SAMPLES
-    from pamsim.checks import MAX_RUN_S, MAX_RUN_STEPS
+    from pamsim.checks import MAX_RUN_S, MAX_RUN_STEPS, MAX_TOML_BYTES, MAX_WORKERS_PER_CORE
+    from pamsim.cli.rig import RIG_STEP_TIMEOUT_S
+    from pamsim.errors import MAX_MESSAGE_CHARS, MAX_SHOWN_CHARS
+    from pamsim.fmi.archive import (
+        MAX_DESCRIPTION_BYTES,
+        MAX_FMU_BYTES,
+        MAX_FMU_MEMBERS,
+        MAX_FMU_VARIABLES,
+    )
+    from pamsim.identification.data import MAX_RECORD_ROWS
     from pamsim.identification.plausible import DC_GAIN_RANGE_DEG_PER_MPA, TS_RANGE_S
+    from pamsim.isolation import BUILD_TIMEOUT_S, DEFAULT_STEP_TIMEOUT_S
     from pamsim.plant.capacity import max_load_kg
     from pamsim.plant.params import MAX_LSB_DEG, MAX_TRANSPORT_DELAY_S
     from pamsim.sweeps.executors import CONNECT_TIMEOUT_S
-    from pamsim.sweeps.plan import CONFIRM_POINTS, MAX_POINTS
+    from pamsim.sweeps.plan import CONFIRM_POINTS, MAX_POINTS, MIN_TIMEOUT_S, TIMEOUT_FACTOR
 
     text = (ROOT / "docs" / "errors.md").read_text()
     for figure in (f"{MAX_RUN_S:g} s", f"{MAX_RUN_STEPS} periods", f"{max_load_kg():.0f} kg",
@@ -371,7 +381,14 @@ def test_the_limits_in_docs_errors_are_the_code_s():
                    f"{DC_GAIN_RANGE_DEG_PER_MPA[0]:.1f} or over",
                    f"{DC_GAIN_RANGE_DEG_PER_MPA[1]:.0f} deg/MPa",
                    f"at most {MAX_MEMORY_SAMPLES} samples", f"over {MAX_TRANSPORT_DELAY_S:g} s",
-                   f"coarser than {MAX_LSB_DEG:g} deg"):
+                   f"coarser than {MAX_LSB_DEG:g} deg",
+                   f"at most {MAX_WORKERS_PER_CORE} per core", f"{MAX_FMU_BYTES >> 20} MB",
+                   f"{MAX_FMU_MEMBERS:,} members", f"{MAX_DESCRIPTION_BYTES >> 20} MB",
+                   f"{MAX_FMU_VARIABLES:,} variables", f"{MAX_RECORD_ROWS:,} rows",
+                   f"{MAX_TOML_BYTES:,} bytes", f"{MAX_SHOWN_CHARS} characters long",
+                   f"{MAX_MESSAGE_CHARS} characters", f"{DEFAULT_STEP_TIMEOUT_S:g} s",
+                   f"{RIG_STEP_TIMEOUT_S:g} s", f"take {BUILD_TIMEOUT_S:g} s",
+                   f"{TIMEOUT_FACTOR:g} times", f"at least {MIN_TIMEOUT_S:g} s"):
         assert figure in text, figure
 
 

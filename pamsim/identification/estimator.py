@@ -322,6 +322,14 @@ def _search(u: np.ndarray, y: np.ndarray, linear: dict[int, tuple[np.ndarray, fl
     return done[d_best][0], done[d_best][1], d_best
 
 
+def _ticking(fn, tick):
+    """``fn`` that calls ``tick()`` first (progress of a long fit)."""
+    def call(*args, **kwargs):
+        tick()
+        return fn(*args, **kwargs)
+    return call
+
+
 def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool = True,
               same_sign_b: bool = True, sm_iterations: int = SM_ITERATIONS,
               progress=None) -> SOPDTFit:
@@ -345,8 +353,8 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
     sm_iterations : int
         Steiglitz-McBride passes after each ARX fit (0 for plain ARX).
     progress : callable, optional
-        Called without arguments after each dead time's linear fit and each refinement
-        (a long record takes minutes: about 150 us a sample).
+        Called after each dead time's linear fit and each refinement (a long record
+        takes minutes: about 150 us a sample).
 
     Returns
     -------
@@ -387,11 +395,8 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
 
     exact = cost <= (_EXACT_REL * np.ptp(y0)) ** 2 * y0.size
     if refine and not exact:
-        def refine_one(*args, **kwargs):
-            tick()
-            return _refine(*args, **kwargs)
-
-        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b, refine_one)
+        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b,
+                                      _ticking(_refine, tick))
 
     try:
         model = SOPDTModel(a1=float(theta[0]), a2=float(theta[1]), b1=float(theta[2]),
