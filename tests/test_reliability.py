@@ -274,3 +274,54 @@ def test_a_damaged_points_file_is_named_and_its_points_run_again(tmp_path):
     store.write_text("\n".join(keep) + "\n")
     rc, out, err = run_here(["sweep", spec, "--out", "out", "--report-only"], tmp_path)
     assert rc == 0 and "1 of 6 points are not in" in err and "| DSMC | 1 |" in out, err
+
+
+def _listeners(pids: set[int]) -> list[tuple[str, str]]:
+    """``(table, local address)`` of every TCP socket in LISTEN state the processes hold."""
+    inodes = set()
+    for pid in pids:
+        for fd in Path(f"/proc/{pid}/fd").glob("*"):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    out = []
+    for table in ("tcp", "tcp6"):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            f = line.split()
+            if f[3] == "0A" and f[9] in inodes:
+                out.append((table, f[1]))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads Linux's /proc")
+def test_the_screenshot_viewer_listens_on_the_loopback_only_and_is_its_own(tmp_path):
+    import socket
+
+    from pamsim.recording.viewer import ViewerError, _family, _stop, spawn_headless_viewer
+
+    squatter = socket.socket()  # something else on rerun's usual port is left alone
+    squatter.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        squatter.bind(("127.0.0.1", 9877))
+        squatter.listen()
+    except OSError:
+        pass
+    try:
+        proc, port = spawn_headless_viewer(tmp_path / "viewer.log")
+    except ViewerError as exc:  # no Vulkan adapter here: the refusal is one line
+        squatter.close()
+        pytest.skip(f"no headless viewer on this machine: {exc}")
+    try:
+        found = _listeners(_family(proc.pid))
+        assert found and port != 9877
+        assert all(t == "tcp" and a.startswith("0100007F:") for t, a in found), found
+        assert (f"0100007F:{port:04X}") in {a for _, a in found}
+    finally:
+        _stop(proc)
+        squatter.setblocking(False)
+        with pytest.raises(BlockingIOError):
+            squatter.accept()  # nobody spoke to it
+        squatter.close()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
@@ -11,7 +10,7 @@ from controllers import PAPER_TS
 
 from ..checks import check_run_length, check_workers, output_dir
 from ..errors import ConfigError
-from ..recording.viewer import viewer_command
+from ..recording.viewer import open_viewer, viewer_command
 from ..studies.reproduce import reproduce
 from ..studies.track import DEFAULT_WARMUP_CYCLES
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
@@ -47,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"wrote {args.out / 'results.md'} in {doc['wall_s']:.1f} s")
     if args.rerun_spawn:
-        subprocess.Popen(viewer_command([str(rerun_dir)]))
+        open_viewer(viewer_command([str(rerun_dir)]), wait=False)
     return 0
 
 

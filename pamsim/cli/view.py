@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import subprocess
 from pathlib import Path
 
 from ..checks import finite_float, output_file
 from ..errors import ConfigError
 from ..recording.files import plot_recording
-from ..recording.viewer import screenshot, viewer_command
+from ..recording.viewer import open_viewer, screenshot, viewer_command
 from .common import need_display
 
 __all__ = ["register", "run"]
@@ -33,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
         print(" ".join(cmd))
         return 0
     need_display("pamsim view", "draw the recording with --png FILE.png instead")
-    return subprocess.call(cmd)
+    return open_viewer(cmd)
 
 
 def register(sub) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import tempfile
 import uuid
 import warnings
 from collections.abc import Iterable, Mapping
@@ -25,7 +26,7 @@ from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
 from .scene import log_scene
 from .series import APPLICATION_ID, SERIES, TIMELINE, log_series, rerun_module
-from .viewer import ViewerError, rerun_executable
+from .viewer import ViewerError, spawn_headless_viewer
 
 __all__ = ["log_run", "check_recording_enabled", "rerun_disabled", "recording_path", "read_columns",
            "plot_recording", "RerunOptions", "FIGURE_PANELS", "ViewerError"]
@@ -167,10 +168,12 @@ def _save(out: Path, record, model, label, scene_stride, rid, bp) -> None:
 
 
 def _stream_to_viewer(record, model, label, scene_stride, rid, bp) -> None:
+    """A viewer window of its own, listening on 127.0.0.1 only, and the run sent to it."""
     rr = rerun_module()
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
-    # the venv's viewer, found even when the venv is not on PATH
-    rr.spawn(executable_path=str(rerun_executable()), default_blueprint=bp, recording=rec)
+    with tempfile.NamedTemporaryFile(prefix="pamsim-viewer-", suffix=".log") as log:
+        _, port = spawn_headless_viewer(Path(log.name), headless=False)
+    rec.connect_grpc(f"rerun+http://127.0.0.1:{port}/proxy", default_blueprint=bp)
     _log_into(rec, record, model, label, scene_stride)
     try:
         rec.flush(timeout_sec=ENCODE_TIMEOUT_S)

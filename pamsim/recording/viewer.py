@@ -21,7 +21,7 @@ from ..outputs import replacing
 from .series import TIMELINE
 
 __all__ = ["rerun_executable", "viewer_command", "check_recording", "screenshot", "RRD_MAGIC",
-           "ViewerError", "spawn_headless_viewer", "VIEWER_START_S"]
+           "ViewerError", "spawn_headless_viewer", "open_viewer", "VIEWER_START_S"]
 
 class ViewerError(PamsimError, RuntimeError):
     """rerun's viewer did not start or could not be reached."""
@@ -61,7 +61,8 @@ def check_recording(path: str | Path) -> Path:
 
 
 def viewer_command(paths: Iterable[str | Path]) -> list[str]:
-    """Command line that opens the viewer on saved recordings (files or folders of them)."""
+    """Command line that opens the viewer on saved recordings (files or folders of them);
+    whatever it serves listens on 127.0.0.1 only."""
     files: list[str] = []
     for p in map(Path, paths):
         if p.is_dir():
@@ -75,7 +76,7 @@ def viewer_command(paths: Iterable[str | Path]) -> list[str]:
         raise ConfigError("give at least one .rrd file or folder")
     for f in files:
         check_recording(f)
-    return [str(rerun_executable()), *files]
+    return [str(rerun_executable()), "--bind", "127.0.0.1", *files]
 
 
 #: How long the headless viewer may take to start listening [s].
@@ -153,13 +154,16 @@ def _viewer_failure(log: Path) -> str:
     return lines[-1].strip()[:300] if lines else "it printed nothing"
 
 
-def spawn_headless_viewer(log: Path) -> tuple[subprocess.Popen, int]:
-    """rerun's headless viewer listening on 127.0.0.1 only, on a port the OS picked,
-    its output in ``log``; ``(process, port)`` once it listens. ViewerError if it ends
-    first (no graphics adapter...) or if what listens on the port is not it."""
+def spawn_headless_viewer(log: Path, *, headless: bool = True
+                          ) -> tuple[subprocess.Popen, int]:
+    """rerun's viewer (headless, or a window with ``headless=False``) listening on
+    127.0.0.1 only, on a port the OS picked, its output in ``log``; ``(process, port)``
+    once it listens. ViewerError if it ends first (no graphics adapter...) or if what
+    listens on the port is not it. It runs in a session of its own."""
     port = _free_port()
-    cmd = [str(rerun_executable()), "--headless", "--bind", "127.0.0.1", "--port",
-           str(port), "--hide-welcome-screen", "--memory-limit", "25%"]
+    cmd = [str(rerun_executable()), *(["--headless"] if headless else ["--expect-data-soon"]),
+           "--bind", "127.0.0.1", "--port", str(port), "--hide-welcome-screen",
+           "--memory-limit", "25%" if headless else "75%"]
     with open(log, "wb") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True,
@@ -167,8 +171,8 @@ def spawn_headless_viewer(log: Path) -> tuple[subprocess.Popen, int]:
     deadline = time.monotonic() + VIEWER_START_S
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise ViewerError(f"rerun's headless viewer did not start: {_viewer_failure(log)} "
-                              f"(it needs a Vulkan adapter, e.g. Debian's mesa-vulkan-drivers)")
+            raise ViewerError(f"rerun's viewer did not start: {_viewer_failure(log)} (it "
+                              f"needs a Vulkan adapter, e.g. Debian's mesa-vulkan-drivers)")
         inodes = _listener_inodes(port)
         if inodes:
             if _owns(proc.pid, inodes):
@@ -178,8 +182,28 @@ def spawn_headless_viewer(log: Path) -> tuple[subprocess.Popen, int]:
                               f"viewer did; try again")
         time.sleep(0.05)
     _stop(proc)
-    raise ViewerError(f"rerun's headless viewer did not listen within {VIEWER_START_S:g} s: "
+    raise ViewerError(f"rerun's viewer did not listen within {VIEWER_START_S:g} s: "
                       f"{_viewer_failure(log)}")
+
+
+def open_viewer(cmd: list[str], *, wait: bool = True) -> int:
+    """Run the viewer command ``cmd`` (:func:`viewer_command`), its output kept from the
+    terminal (rerun logs every connection); with ``wait``, its exit code, and a
+    ViewerError with its own reason when it failed."""
+    with tempfile.NamedTemporaryFile(prefix="pamsim-viewer-", suffix=".log",
+                                     delete=False) as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=not wait)
+    try:
+        if not wait:
+            return 0
+        rc = proc.wait()
+        if rc != 0:
+            raise ViewerError(f"rerun's viewer ended with exit code {rc}: "
+                              f"{_viewer_failure(Path(log.name))}")
+        return rc
+    finally:
+        Path(log.name).unlink(missing_ok=True)  # a detached viewer keeps writing to it
 
 
 def _stop(proc: subprocess.Popen) -> None:
