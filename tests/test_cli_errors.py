@@ -29,10 +29,9 @@ FAST = ["--scenario", "sine-0.5hz", "--plant", "linear", "--cycles", "1",
 
 
 @pytest.fixture(scope="module")
-def good_fmu(tmp_path_factory):
-    from pamsim.fmi.build import build_fmu
-
-    return build_fmu(tmp_path_factory.mktemp("fmu"), "dsmc", 2)
+def good_fmu(built):
+    """DSMC.fmu (FMI 2) of the session's builds."""
+    return built["paths"][("dsmc", 2)]
 
 
 def test_malformed_fmus_are_refused_naming_what_is_wrong(tmp_path, good_fmu):

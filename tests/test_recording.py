@@ -452,11 +452,12 @@ def test_view_command_prints_the_viewer_call_without_launching(saved, tmp_path, 
     path, _ = saved
     assert cli_main(["view", "--print-command", str(path)]) == 0
     line = capsys.readouterr().out.strip()
-    exe, arg = line.split(" ")
+    exe, *bind, arg = line.split(" ")
     assert exe == str(R.rerun_executable()) and arg == str(path)
+    assert bind == ["--bind", "127.0.0.1"]  # whatever it serves, on the loopback only
     assert R.rerun_executable().exists()
     # a folder opens every recording in it
-    assert R.viewer_command([path.parent])[1:] == [str(p) for p in
+    assert R.viewer_command([path.parent])[3:] == [str(p) for p in
                                                    sorted(path.parent.glob("*.rrd"))]
 
 

@@ -182,7 +182,8 @@ def test_signals_while_loading_and_while_running_end_in_one_line(tmp_path):
     # SIGTERM on the rig, once its log has rows: vented, the footer written
     log = tmp_path / "run.csv"
     rig = started(["rig", "run", "--config", EXAMPLE_RIG, "--scenario", "sine-0.5hz",
-                   "--dry-run", "--plant", "linear", "--cycles", "100", "--log", log])
+                   "--dry-run", "--plant", "linear", "--no-pacing", "--cycles", "1500",
+                   "--log", log])
     wait_for(lambda: log.exists() and len(log.read_text().splitlines()) > 3, 60, "rows")
     rig.send_signal(signal.SIGHUP)
     for proc, code, words in ((early, 130, "interrupted"), (track, 143, "SIGTERM"),
@@ -196,10 +197,8 @@ def test_signals_while_loading_and_while_running_end_in_one_line(tmp_path):
 
 
 @pytest.mark.fmu
-def test_a_terminated_sweep_ends_its_workers_and_removes_their_extractions(tmp_path):
-    from pamsim.fmi.build import build_fmu
-
-    fmu = build_fmu(tmp_path / "fmu", "dsmc", 2)
+def test_a_terminated_sweep_ends_its_workers_and_removes_their_extractions(tmp_path, built):
+    fmu = built["paths"][("dsmc", 2)]
     spec = tmp_path / "s.toml"
     spec.write_text(f'[study]\nname = "s"\nplant = "linear"\ncycles = 20\nn_samples = 8\n'
                     f'scenarios = ["sine-0.2hz"]\ncontrollers = ["fmu:{fmu}"]\n'

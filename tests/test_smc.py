@@ -40,7 +40,9 @@ def closed_loop(ctl, plant, traj, n):
 def test_paper_variant_is_exact_without_dead_time(cls):
     ctl = cls(D0, variant="paper", u_min=-1e6, u_max=1e6)
     assert ctl.preview == 1 and ctl.reach == 0.0
-    rec, s = closed_loop(ctl, LinearPlant(D0), sine(0.5, amplitude_deg=2.0), 600)
+    # the law's own limits are out of the way; so are the plant's valves
+    rec, s = closed_loop(ctl, LinearPlant(D0, u_limit_mpa=1e6), sine(0.5, amplitude_deg=2.0),
+                         600)
     # S_{k+1} = 0 (reaching law of eq. 21; DSMC: -K_sw sign S_k, so |S| = K_sw at most)
     bound = 1e-9 if cls is DFISMC else TABLE3["k_sw"] * (1 + 1e-9)
     assert np.max(np.abs(s[1:])) < bound

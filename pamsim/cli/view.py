@@ -8,15 +8,14 @@ from pathlib import Path
 from ..checks import finite_float, output_file
 from ..errors import ConfigError
 from ..recording.files import plot_recording
-from ..recording.viewer import open_viewer, screenshot, viewer_command
+from ..recording.viewer import open_viewer, recording_files, screenshot, viewer_command
 from .common import need_display
 
 __all__ = ["register", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    cmd = viewer_command(args.files)
-    files = cmd[1:]
+    files = recording_files(args.files)
     if args.png is not None or args.screenshot is not None:
         for flag, path in (("--png", args.png), ("--screenshot", args.screenshot)):
             if path is not None:
@@ -28,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
         if args.screenshot is not None:
             print(screenshot(files[0], args.screenshot, at_s=args.at))
         return 0
+    cmd = viewer_command(files)
     if args.print_command:
         print(" ".join(cmd))
         return 0

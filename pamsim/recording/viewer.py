@@ -21,7 +21,8 @@ from ..outputs import replacing
 from .series import TIMELINE
 
 __all__ = ["rerun_executable", "viewer_command", "check_recording", "screenshot", "RRD_MAGIC",
-           "ViewerError", "spawn_headless_viewer", "open_viewer", "VIEWER_START_S"]
+           "ViewerError", "spawn_headless_viewer", "open_viewer", "recording_files",
+           "VIEWER_START_S"]
 
 class ViewerError(PamsimError, RuntimeError):
     """rerun's viewer did not start or could not be reached."""
@@ -63,6 +64,11 @@ def check_recording(path: str | Path) -> Path:
 def viewer_command(paths: Iterable[str | Path]) -> list[str]:
     """Command line that opens the viewer on saved recordings (files or folders of them);
     whatever it serves listens on 127.0.0.1 only."""
+    return [str(rerun_executable()), "--bind", "127.0.0.1", *recording_files(paths)]
+
+
+def recording_files(paths: Iterable[str | Path]) -> list[str]:
+    """The recordings of ``paths`` (files, or folders of ``.rrd`` files), each checked."""
     files: list[str] = []
     for p in map(Path, paths):
         if p.is_dir():
@@ -76,7 +82,7 @@ def viewer_command(paths: Iterable[str | Path]) -> list[str]:
         raise ConfigError("give at least one .rrd file or folder")
     for f in files:
         check_recording(f)
-    return [str(rerun_executable()), "--bind", "127.0.0.1", *files]
+    return files
 
 
 #: How long the headless viewer may take to start listening [s].
