@@ -130,7 +130,9 @@ def _dask(points, runner, workers, scheduler, processes=True):
             try:
                 yield p, fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
-                yield p, {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+                # a worker that died in the point (KilledWorker) is a crash, not a result
+                status = "crashed" if type(exc).__name__ == "KilledWorker" else "error"
+                yield p, {"status": status, "error": f"{type(exc).__name__}: {exc}"}
             fut.release()
     finally:
         client.close()
