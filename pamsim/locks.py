@@ -54,7 +54,7 @@ class FolderLock:
     def __enter__(self) -> FolderLock:
         self._made: list[Path] = []
         held = _HELD.get(self._key)
-        if held is not None:
+        if held is not None and held[2] == os.getpid():  # a forked child holds nothing
             held[1] += 1
             return self
         self._made = []  # the folders made for the lock, innermost first
@@ -82,12 +82,12 @@ class FolderLock:
                 "command": " ".join(["pamsim", *sys.argv[1:]])[:300]}
         os.ftruncate(fd, 0)
         os.pwrite(fd, json.dumps(info).encode(), 0)
-        _HELD[self._key] = [fd, 1]
+        _HELD[self._key] = [fd, 1, os.getpid()]
         return self
 
     def __exit__(self, *exc) -> None:
         held = _HELD.get(self._key)
-        if held is None:
+        if held is None or held[2] != os.getpid():
             return
         held[1] -= 1
         if held[1]:

@@ -34,8 +34,8 @@ from typing import Any
 from .errors import PamsimError
 from .signals import Terminated, child_setup, exit_code, signal_name
 
-__all__ = ["Child", "WorkerPool", "Outcome", "WorkerLost", "portable", "STOP_GRACE_S",
-           "OUTCOMES"]
+__all__ = ["Child", "WorkerPool", "Outcome", "WorkerLost", "portable", "stop_all",
+           "STOP_GRACE_S", "OUTCOMES"]
 
 #: How long a child asked to stop (SIGTERM) may take to clean up before it is killed [s].
 STOP_GRACE_S = 2.0
@@ -135,6 +135,18 @@ class Child:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
+def stop_all(children: list[Child], grace_s: float = STOP_GRACE_S) -> None:
+    """End several children at once: SIGTERM to all, then each waited for (SIGKILL
+    after ``grace_s`` in all), their folders removed."""
+    for w in children:
+        if w.proc.is_alive():
+            w.proc.terminate()
+    deadline = time.monotonic() + grace_s
+    for w in children:
+        w.proc.join(max(deadline - time.monotonic(), 0.0))
+        w.stop(grace_s, polite=False)  # kills what is still there, removes the folder
+
+
 def _serve(conn) -> None:
     """A pool worker's loop: ``(task id, fn, item)`` in, ``(task id, status, value)`` out."""
     while True:
@@ -178,8 +190,11 @@ class WorkerPool:
     def close(self, *, polite: bool = True) -> None:
         """End the idle workers (busy ones are ended by the task loop that owns them)."""
         idle, self._idle = self._idle, []
-        for w in idle:
-            w.stop(polite=polite)
+        if polite:
+            for w in idle:
+                w.stop()
+        else:
+            stop_all(idle)
 
     def _take(self) -> Child:
         while self._idle:
@@ -215,9 +230,8 @@ class WorkerPool:
                     busy[w] = (i, None if limit is None else time.monotonic() + limit)
                 if busy:
                     yield from self._collect(busy, timeout_s, items)
-        finally:
-            for w in busy:  # abandoned (an exception, or the caller stopped iterating)
-                w.stop(polite=False)
+        finally:  # abandoned (an exception, or the caller stopped iterating)
+            stop_all(list(busy))
 
     def _collect(self, busy, timeout_s, items) -> Iterator[tuple[int, Outcome]]:
         deadlines = [d for _, d in busy.values() if d is not None]
