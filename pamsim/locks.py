@@ -25,8 +25,22 @@ __all__ = ["FolderLock", "LOCK_FILE"]
 
 #: The lock file inside a locked folder.
 LOCK_FILE = ".pamsim-lock"
-#: Folders this process holds, with how many times each was taken.
+#: Folders this process holds: [file descriptor, times taken, process id].
 _HELD: dict[str, list] = {}
+
+
+def _forget_in_child() -> None:
+    """A forked child (a worker) closes its copies of the lock files: the lock stays the
+    parent's and ends with it, not with the last of its workers."""
+    for fd, *_ in _HELD.values():
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _HELD.clear()
+
+
+os.register_at_fork(after_in_child=_forget_in_child)
 
 
 def _holder(text: str) -> str:
@@ -54,7 +68,7 @@ class FolderLock:
     def __enter__(self) -> FolderLock:
         self._made: list[Path] = []
         held = _HELD.get(self._key)
-        if held is not None and held[2] == os.getpid():  # a forked child holds nothing
+        if held is not None:
             held[1] += 1
             return self
         self._made = []  # the folders made for the lock, innermost first
@@ -87,7 +101,7 @@ class FolderLock:
 
     def __exit__(self, *exc) -> None:
         held = _HELD.get(self._key)
-        if held is None or held[2] != os.getpid():
+        if held is None:
             return
         held[1] -= 1
         if held[1]:

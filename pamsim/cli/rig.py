@@ -124,14 +124,8 @@ def _report(args, cfg, base, record, safety, stop, log_path) -> int:
     return 0
 
 
-def run(args: argparse.Namespace) -> int:
-    cfg = load_config(args.config)
-    traj = scenario(args.scenario)
-    cycles = DEFAULT_CYCLES if args.cycles is None else args.cycles
-    if cycles < 1:
-        raise ConfigError(f"--cycles must be >= 1, got {cycles!r}")
-    n_steps = traj.steps(cfg.ts, cycles)
-    check_run_length(n_steps, cfg.ts, f"--cycles {cycles} of {traj.name}")
+def _check_flags(args: argparse.Namespace) -> None:
+    """ConfigError for options that do not apply to this run (nothing is ignored)."""
     if args.no_pacing and not args.dry_run:
         raise ConfigError("--no-pacing applies to --dry-run only: the rig always runs in "
                           "real time")
@@ -143,6 +137,12 @@ def run(args: argparse.Namespace) -> int:
     if args.plant_params is not None and args.plant == "linear":
         raise ConfigError("--plant-params sets the MuJoCo plant's parameters; the linear "
                           "plant is the design model")
+    if args.step_timeout is not None and not args.step_timeout > 0:
+        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
+
+
+def _log_path(args: argparse.Namespace) -> Path | None:
+    """The log to write (a real run always has one), checked to be a new file."""
     log_path = args.log
     if log_path is None and not args.dry_run:
         stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
@@ -152,9 +152,20 @@ def run(args: argparse.Namespace) -> int:
         if Path(log_path).exists():
             raise ConfigError(f"--log {str(log_path)!r} exists (the log of an earlier run); "
                               f"give another file name")
+    return log_path
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_config(args.config)
+    traj = scenario(args.scenario)
+    cycles = DEFAULT_CYCLES if args.cycles is None else args.cycles
+    if cycles < 1:
+        raise ConfigError(f"--cycles must be >= 1, got {cycles!r}")
+    n_steps = traj.steps(cfg.ts, cycles)
+    check_run_length(n_steps, cfg.ts, f"--cycles {cycles} of {traj.name}")
+    _check_flags(args)
+    log_path = _log_path(args)
     check_rerun(args)
-    if args.step_timeout is not None and not args.step_timeout > 0:
-        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
     params, fmu_map = controller_choice(args)
     controller = build_controller(args.controller, cfg, params, fmu_map, traj.period_s,
                                   step_timeout_s=args.step_timeout or RIG_STEP_TIMEOUT_S)

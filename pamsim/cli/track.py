@@ -87,9 +87,10 @@ def _keep_partial(args, spec, exc: BaseException) -> None:
         print(f"pamsim track: the partial outputs could not be written: "
               f"{err.strerror or err} ({err.filename})", file=sys.stderr)
         return
-    print(f"pamsim track: the {len(partial)} period(s) run before it are in "
-          f"{', '.join(map(str, kept))} (partial: see {kept[0].name}.partial.json)",
-          file=sys.stderr)
+    if kept:
+        print(f"pamsim track: the {len(partial)} period(s) run before it are in "
+              f"{', '.join(map(str, kept))} (partial: see {kept[0].name}.partial.json)",
+              file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -112,13 +113,14 @@ def run(args: argparse.Namespace) -> int:
     except BaseException as exc:  # what ran before it is written, marked partial
         _keep_partial(args, spec, exc)
         raise
-    _write(args, spec, res.record, res.plant, None)
-    if args.json:
+    if args.json:  # the metrics first: an output that fails after them loses nothing else
         print_json(res.document)
     else:
         for k in TRACK_KEYS:
             v = res.document[k]
             print(f"{k:>14}: {v:.4g}" if isinstance(v, float) else f"{k:>14}: {v}")
+    sys.stdout.flush()
+    _write(args, spec, res.record, res.plant, None)
     return 0
 
 
