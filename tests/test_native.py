@@ -134,3 +134,39 @@ def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native,
     row = runner.run_point(point)
     assert row["status"] != "error", row["error"]
     assert seen[0].record.meta["engine"] == "native"
+
+
+def test_inputs_the_c_cannot_take_run_on_the_python_loop_said_once(built_native):
+    """20 hysteresis elements are legal for the plant and beyond the C terms' 8."""
+    import warnings
+
+    params = dataclasses.replace(PlantParams(), hysteresis_weights=(0.05,) * 20,
+                                 hysteresis_preslip_m=tuple(1e-5 * (i + 1) for i in range(20)))
+    native._SAID.clear()
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        runs = [track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
+                      params=params, engine="auto") for _ in range(2)]
+    assert all("engine" not in r.record.meta for r in runs)  # the Python loop ran them
+    notes = [str(w.message) for w in said if issubclass(w.category, native.NativeFallback)]
+    assert len(notes) == 1 and "hysteresis_weights has 20 elements" in notes[0], notes
+
+
+def test_a_damaged_cached_library_is_built_again_not_loaded(built_native, tmp_path):
+    import subprocess
+    import sys
+
+    path = built_native["path"]
+    whole = path.read_bytes()
+    cut = path.with_suffix(".cut")
+    cut.write_bytes(whole[: len(whole) // 2])
+    os.replace(cut, path)  # a new file: this process's loaded copy is left alone
+    code = ("import warnings; warnings.simplefilter('always');"
+            "from controllers import PAPER_MODEL; from pamsim.studies.track import track;"
+            "r = track('sine-0.5hz', cycles=1, warmup_cycles=0, model=PAPER_MODEL, "
+            "engine='auto'); print(r.record.meta.get('engine'))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, env={**os.environ})
+    assert proc.returncode == 0, proc.stderr  # no bus error
+    assert proc.stdout.strip() == "native" and "did not match its recorded digest" in proc.stderr
+    assert path.read_bytes() == whole and native._verified(path)
