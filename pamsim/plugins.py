@@ -35,7 +35,7 @@ from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, PamsimError
+from .errors import ConfigError, PamsimError, shown
 
 __all__ = ["PYTHON_PREFIX", "ControllerError", "CheckedController", "load_python_controller",
            "check_protocol", "parse_assignments", "parse_value"]
@@ -93,6 +93,9 @@ def parse_assignments(items, what: str = "--gain", convert: bool = True) -> dict
             raise ConfigError(f"{what} {key} is given twice")
         value = value.strip()
         out[key] = parse_value(value) if convert else value
+        if isinstance(out[key], int) and abs(out[key]) > sys.float_info.max:
+            raise ConfigError(f"{what} {key}={shown(out[key])}: a number beyond the range "
+                              f"of a float ({sys.float_info.max:.3g})")
     return out
 
 
@@ -205,11 +208,14 @@ class CheckedController:
             raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} raised "
                                   f"{_one_line(exc)}") from None
         if isinstance(u, bool) or not isinstance(u, Real):
-            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {u!r}; "
+            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {shown(u)}; "
                                   f"expected a differential pressure [MPa], a real number")
-        value = float(u)
+        try:
+            value = float(u)
+        except OverflowError:  # an int beyond the range of a float
+            value = math.inf
         if not math.isfinite(value):
-            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {u!r}; "
+            raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {shown(u)}; "
                                   f"expected a finite differential pressure [MPa]")
         return value
 

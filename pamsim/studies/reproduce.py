@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +43,7 @@ from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
+from ..workers import WorkerPool
 from . import beyond, variants
 from .figures import plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
@@ -101,6 +100,24 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict]:
     return row, keep
 
 
+def _task(task: tuple) -> Any:
+    """Worker: one run (:func:`_run`) or the authority of one load."""
+    kind, arg = task
+    if kind == "run":
+        return _run(arg)
+    load, params = arg
+    return authority(load, params=params)
+
+
+def _task_name(task: tuple) -> str:
+    kind, arg = task
+    if kind == "run":
+        spec = arg[0]
+        return (f"the run {spec.scenario}, {spec.load_kg:g} kg, {spec.controller} "
+                f"({spec.gains_name})")
+    return f"the authority with {arg[0]:g} kg"
+
+
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
     """Every role x scenario x load x law, in the report's order."""
     out = []
@@ -152,20 +169,24 @@ def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
 
 
 def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
-    """Identification, then every run and the authority, on ``workers`` processes."""
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=get_context("fork")) as pool:
+    """Identification, then every run and the authority, on ``workers`` processes that
+    end with the command (Ctrl-C, SIGTERM); a run whose worker dies is one line naming it."""
+    with WorkerPool(max(1, workers)) as pool:
         ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
         plan = specs(ident.chosen.fit.model)
-        futures = [pool.submit(_run, (s, str(rerun_dir) if rerun_dir else None))
-                   for _, s in plan]
-        auth_futures = {load: pool.submit(authority, load, params=params) for load in LOADS_KG}
-        results = []
+        tasks = ([("run", (s, str(rerun_dir) if rerun_dir else None)) for _, s in plan]
+                 + [("authority", (load, params)) for load in LOADS_KG])
+        results, auth = [], {}
+        roles = iter(plan)
         with bar(len(plan), "reproduce", enabled=progress) as pbar:
-            for (role, spec), fut in zip(plan, futures, strict=True):
-                results.append((role, spec, *fut.result()))
+            for task, out in zip(tasks, pool.map(_task, tasks, name=_task_name), strict=True):
+                if task[0] != "run":
+                    auth[task[1][0]] = out
+                    continue
+                role, spec = next(roles)
+                results.append((role, spec, *out))
                 pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
                 pbar.update(1)
-        auth = {load: f.result() for load, f in auth_futures.items()}
     return ident, results, auth
 
 
