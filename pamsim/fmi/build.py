@@ -135,10 +135,15 @@ def check_exports_pe(path: Path, fmi_version: int) -> None:
 
 
 def platforms_arg(platforms, win64: bool | None, rig: bool = False) -> tuple[str, ...]:
-    """The platforms of a build from its ``platforms`` and older ``win64`` arguments."""
+    """The platforms of a build from its ``platforms`` and older ``win64`` arguments;
+    the host's compiler is found first, so a missing one is named before anything is
+    written."""
     if platforms is None and win64 is not None:
         platforms = ("linux64", "win64") if win64 else ("linux64",)
-    return choose_platforms(platforms, rig=rig)
+    targets = choose_platforms(platforms, rig=rig)
+    if "linux64" in targets:
+        find_compiler()
+    return targets
 
 
 def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
