@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ParameterError", "MeasurementError", "finite", "positive", "in_range"]
+import numpy as np
+
+__all__ = ["ParameterError", "MeasurementError", "finite", "positive", "nonnegative", "in_range",
+           "flag"]
 
 
 class ParameterError(ValueError):
@@ -34,6 +37,14 @@ def positive(name: str, value: float) -> float:
     return x
 
 
+def nonnegative(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise if it is not finite and >= 0."""
+    x = finite(name, value)
+    if x < 0.0:
+        raise ParameterError(f"{name} must be >= 0, got {value!r}")
+    return x
+
+
 def in_range(name: str, value: float, lo: float, hi: float, *, lo_open: bool = False) -> float:
     """Return ``value`` as float, or raise if it is outside [lo, hi] ((lo, hi] if lo_open)."""
     x = finite(name, value)
@@ -41,3 +52,10 @@ def in_range(name: str, value: float, lo: float, hi: float, *, lo_open: bool = F
         left = "(" if lo_open else "["
         raise ParameterError(f"{name} must be in {left}{lo}, {hi}], got {value!r}")
     return x
+
+
+def flag(name: str, value) -> bool:
+    """Return ``value`` if it is a bool (numpy's too), or raise naming ``name``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ._checks import ParameterError, finite, positive
 
-__all__ = ["SOPDTModel", "PAPER_MODEL", "PAPER_TS", "MODEL_PARAMS"]
+__all__ = ["SOPDTModel", "PAPER_MODEL", "PAPER_TS", "MODEL_PARAMS", "DelayFreeCopy"]
 
 #: Sample time of the paper's control system [s] (Section 4.1: "T_s = 5 ms").
 PAPER_TS = 0.005
@@ -180,6 +180,48 @@ class SOPDTModel:
             y[k + 1] = step(y[k], yprev, upad[k + 1], upad[k]) + p[k]
             yprev = y[k]
         return y
+
+
+class DelayFreeCopy:
+    """Eq. 4 without its dead time, run on the applied input (the heart of a Smith
+    predictor and of the dead-time observers).
+
+    ``now`` is ``ym_k``, what the plant should show ``d`` samples later, ``before`` is
+    ``ym_{k-1}`` and ``delayed`` is ``ym_{k-d}``, what it should show now; all from
+    rest, without disturbance [deg].
+
+    Parameters
+    ----------
+    model : SOPDTModel
+        The model it runs; its dead time ``d`` sets the length of the history.
+    """
+
+    def __init__(self, model: SOPDTModel) -> None:
+        self.model = model
+        self._ring = [0.0] * (model.d + 1)  # ym_{k-d} .. ym_k
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest."""
+        self._ring[:] = [0.0] * len(self._ring)
+        self._pos = 0  # index of ym_{k-d} in the ring
+        self.now = 0.0
+        self.before = 0.0
+        self._u1 = 0.0  # u_{k-1}
+
+    @property
+    def delayed(self) -> float:
+        """``ym_{k-d}`` [deg]."""
+        return self._ring[self._pos]
+
+    def commit(self, u: float) -> None:
+        """Advance by one sample on the applied input ``u_k`` [MPa]."""
+        ym_next = self.model.next_output(self.now, self.before, u, self._u1)
+        self.before, self.now = self.now, ym_next
+        self._u1 = u
+        # the ring holds ym_{k+1-d} .. ym_{k+1}: overwrite the oldest
+        self._ring[self._pos] = ym_next
+        self._pos = (self._pos + 1) % len(self._ring)
 
 
 #: The paper's identified model, Table 2 means; Ts from Section 4.1.

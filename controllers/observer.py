@@ -27,19 +27,10 @@ filter, no gain estimate, no ``p_hat``).
 
 from __future__ import annotations
 
-import numpy as np
-
-from ._checks import ParameterError, in_range, positive
-from .model import SOPDTModel
+from ._checks import flag, in_range, positive
+from .model import DelayFreeCopy, SOPDTModel
 
 __all__ = ["PaperObserver", "DelayObserver", "DEFAULT_BETA"]
-
-
-def _flag(name: str, value) -> bool:
-    """``value`` if it is a bool (numpy's too); ParameterError otherwise."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise ParameterError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
 
 
 #: Pole of the low-pass on the disturbance offset: beta = 0.9, the value that held
@@ -60,7 +51,7 @@ class PaperObserver:
 
     def __init__(self, model: SOPDTModel, estimate: bool = True) -> None:
         self.model = model
-        self.estimate = _flag("estimate", estimate)
+        self.estimate = flag("estimate", estimate)
         self.reset()
 
     def reset(self) -> None:
@@ -149,16 +140,12 @@ class DelayObserver:
             raise ValueError(f"theta_bounds must satisfy -1 < lo <= 0 <= hi, got {theta_bounds!r}")
         self.theta_bounds = (float(lo), float(hi))
         self.p_max = positive("p_max", p_max)
-        self.estimate = _flag("estimate", estimate)
-        self._hist = np.zeros(model.d + 1)  # ym_{k-d} .. ym_k as a ring
+        self.estimate = flag("estimate", estimate)
+        self.ym = DelayFreeCopy(model)  # ym_k, ym_{k-1}, ym_{k-d} on the applied input
         self.reset()
 
     def reset(self) -> None:
-        self._hist[:] = 0.0
-        self._pos = 0  # index of ym_{k-d} in the ring
-        self._ym = 0.0  # ym_k
-        self._ym1 = 0.0  # ym_{k-1}
-        self._u1 = 0.0  # u_{k-1}
+        self.ym.reset()
         self._y0 = None  # first measurement: the model runs about it
         self.theta = 0.0
         self.offset = 0.0
@@ -168,34 +155,45 @@ class DelayObserver:
         self.y_before = 0.0
 
     def measure(self, y: float) -> tuple[float, float, float]:
-        m = self.model
+        """The one measurement step of the dead-time observers (this one and
+        :class:`~controllers.periodic.PeriodicObserver`): the mismatch with the delayed
+        model output, the input-gain estimate, then the variant's correction
+        (:meth:`_correction`) added to the model's prediction (:meth:`_predict`)."""
         if self._y0 is None:
             self._y0 = y  # the model is linear about the starting angle
-        ym_d = self._hist[self._pos] + self._y0
-        delta = y - ym_d
-        if not self.estimate:
-            return self._smith(delta)
-        if self.predictor == "gain":
-            self._rls(ym_d - self._y0, delta)
-        self.offset = self.beta * self.offset + (1.0 - self.beta) * (
-            delta - self.theta * (ym_d - self._y0))
-        g = 1.0 + self.theta
-        y_now = g * self._ym + self.offset + self._y0
-        self.y_before = g * self._ym1 + self.offset + self._y0
-        self.p_hat = y_now - (self._ym + self._y0)
-        free = -m.a1 * self._ym - m.a2 * self._ym1
-        a = g * free + self.offset + self._y0
-        return y_now, a, g * m.b_sum
+        ym_d = self.ym.delayed + self._y0
+        x = ym_d - self._y0  # the delayed model output, about the start
+        delta = self._mismatch(y, ym_d)
+        if self.estimate and self.predictor == "gain":
+            self._rls(x, delta)
+        base, tails = self._correction(delta, x)
+        return self._predict(base, tails)
 
-    def _smith(self, delta: float) -> tuple[float, float, float]:
-        # the Smith predictor: the mismatch as measured, held over the dead time
-        m = self.model
-        self.offset = delta
-        y_now = self._ym + delta + self._y0
-        self.y_before = self._ym1 + delta + self._y0
-        self.p_hat = 0.0
-        free = -m.a1 * self._ym - m.a2 * self._ym1
-        return y_now, free + delta + self._y0, m.b_sum
+    def _mismatch(self, y: float, ym_d: float) -> float:
+        """The disturbance ``delta_k = y_k - ym_{k-d}`` [deg]."""
+        return y - ym_d
+
+    def _correction(self, delta: float, x: float) -> tuple[float, tuple[float, float, float]]:
+        """What the prediction adds to ``(1 + theta)`` times the model's output: a base and
+        three tails, at ``k - 1``, ``k`` and ``k + 1`` (the starting angle here; added
+        last so that the sums keep their order of evaluation)."""
+        if self.estimate:
+            self.offset = self.beta * self.offset + (1.0 - self.beta) * (delta - self.theta * x)
+        else:
+            self.offset = delta  # the Smith predictor: the mismatch as measured, held
+        y0 = self._y0
+        return self.offset, (y0, y0, y0)
+
+    def _predict(self, base: float, tails: tuple[float, float, float]
+                 ) -> tuple[float, float, float]:
+        """``(y_now, a, b)`` of :meth:`measure` from the model's output and the correction."""
+        m, ym, ym1 = self.model, self.ym.now, self.ym.before
+        g = 1.0 + self.theta
+        y_now = g * ym + base + tails[1]
+        self.y_before = g * ym1 + base + tails[0]
+        self.p_hat = y_now - (ym + self._y0) if self.estimate else 0.0
+        free = -m.a1 * ym - m.a2 * ym1
+        return y_now, g * free + base + tails[2], g * m.b_sum
 
     def _rls(self, x: float, target: float) -> None:
         # two parameters (theta, c) on regressor (x, 1), forgetting lambda
@@ -222,11 +220,4 @@ class DelayObserver:
         self.theta = min(max(theta, lo), hi)
 
     def commit(self, u: float) -> None:
-        m = self.model
-        ym_next = m.next_output(self._ym, self._ym1, u, self._u1)
-        self._ym1, self._ym = self._ym, ym_next
-        self._u1 = u
-        d1 = self._hist.size
-        # ring holds ym_{k+1-d} .. ym_{k+1}: overwrite the oldest
-        self._hist[self._pos] = ym_next
-        self._pos = (self._pos + 1) % d1
+        self.ym.commit(u)

@@ -199,30 +199,22 @@ class PeriodicObserver(DelayObserver):
         self._acc += innovation
         self._nacc += 1
 
-    def measure(self, y: float) -> tuple[float, float, float]:
-        m = self.model
-        if self._y0 is None:
-            self._y0 = y  # the model is linear about the starting angle
-        k, d = self._k, m.d
-        ym_d = float(self._hist[self._pos]) + self._y0
-        delta = y - ym_d - self.memory(k)
-        if self.predictor == "gain":
-            self._rls(ym_d - self._y0, delta)
-        innovation = delta - self.theta * (ym_d - self._y0)
+    def _mismatch(self, y: float, ym_d: float) -> float:
+        # what the memory expects here is not a disturbance left to estimate
+        return y - ym_d - self.memory(self._k)
+
+    def _correction(self, delta: float, x: float) -> tuple[float, tuple[float, float, float]]:
+        # the two slow low-passes, the guard's fast offset and the memory, read ahead
+        k, d = self._k, self.model.d
+        innovation = delta - self.theta * x
         b = self.beta
         self._o1 = b * self._o1 + (1.0 - b) * innovation
         self.offset = b * self.offset + (1.0 - b) * self._o1
         self._fast = GUARD_BETA * self._fast + (1.0 - GUARD_BETA) * innovation
         self._learn(k, innovation)
         w = self.guard = self._guard_weight(k)
-        g = 1.0 + self.theta
         base = (w * self._fast + (1.0 - w) * self.offset) + self._y0
-        y_now = g * self._ym + base + self.memory(k + d)
-        self.y_before = g * self._ym1 + base + self.memory(k + d - 1)
-        self.p_hat = y_now - (self._ym + self._y0)
-        free = -m.a1 * self._ym - m.a2 * self._ym1
-        a = g * free + base + self.memory(k + d + 1)
-        return y_now, a, g * m.b_sum
+        return base, (self.memory(k + d - 1), self.memory(k + d), self.memory(k + d + 1))
 
     def commit(self, u: float) -> None:
         super().commit(u)

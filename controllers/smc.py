@@ -33,12 +33,12 @@ conventional one of the paper's comparison (docs/derivation.md, section 6).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from ._checks import MeasurementError, ParameterError, finite, in_range, positive
+from ._checks import ParameterError, finite, flag, in_range, nonnegative, positive
+from ._law import DEFAULT_LIMITS_MPA, Law, StepInfo
 from .foi import FractionalIntegral
 from .model import PAPER_MODEL, SOPDTModel
-from .observer import DEFAULT_BETA, DelayObserver, PaperObserver, _flag
+from .observer import DEFAULT_BETA, DelayObserver, PaperObserver
 from .periodic import DEFAULT_BETA_PERIODIC, DEFAULT_LEARN, PeriodicObserver
 
 __all__ = ["DFISMC", "DSMC", "StepInfo", "VARIANTS", "DEFAULT_VARIANT", "TABLE3",
@@ -46,10 +46,6 @@ __all__ = ["DFISMC", "DSMC", "StepInfo", "VARIANTS", "DEFAULT_VARIANT", "TABLE3"
 
 #: Table 3 of the paper: DFISMC (alpha, K_I) and DSMC (lambda, K_sw).
 TABLE3 = {"alpha": 0.8, "k_i": 0.01, "lam": 0.1, "k_sw": 1.5e-3}
-
-#: Differential pressure limits [MPa]: with P0 = 0.2 MPa (Table 1) the posterior
-#: muscle reaches the valve's 0.9 MPa ceiling (ITV2030 range, Section 2.1) at +0.7.
-DEFAULT_LIMITS_MPA = (-0.7, 0.7)
 
 #: Default short memory of the fractional integral [s]: N = 200 samples at 5 ms.
 DEFAULT_MEMORY_S = 1.0
@@ -73,45 +69,22 @@ _REACH = {"delay": DEFAULT_REACH, "paper": 0.0, "repetitive": REACH_REPETITIVE}
 _BETA = {"delay": DEFAULT_BETA, "paper": DEFAULT_BETA, "repetitive": DEFAULT_BETA_PERIODIC}
 
 
-@dataclass(frozen=True)
-class StepInfo:
-    """Internals of the last :meth:`step`, for logging."""
-
-    e_k: float  #: error the surface is built on [deg]
-    S_k: float  #: sliding surface [deg]
-    p_hat_k: float  #: disturbance estimate [deg]
-    y_pred_k: float  #: regulated output (measured or predicted d ahead) [deg]
-    u_raw: float  #: control before the limits [MPa]
-    u_k: float  #: control applied [MPa]
-
-    @property
-    def saturated(self) -> bool:
-        return self.u_raw != self.u_k
-
-
-class _SlidingMode:
+class _SlidingMode(Law):
     """Shared machinery of DFISMC and DSMC; subclasses define the surface."""
 
     def __init__(self, model: SOPDTModel, *, u_min: float, u_max: float, variant: str,
                  reach: float | None, beta: float | None, predictor: str,
                  period_s: float | None, learn: float, disturbance_observer: bool) -> None:
-        if not isinstance(model, SOPDTModel):
-            raise ParameterError(f"model must be an SOPDTModel, got {type(model).__name__}")
+        super().__init__(model, u_min, u_max)
         if variant not in VARIANTS:
             raise ParameterError(f"variant must be one of {VARIANTS}, got {variant!r}")
-        self.model = model
-        self.ts = model.ts
         self.variant = variant
-        self.u_min = finite("u_min", u_min)
-        self.u_max = finite("u_max", u_max)
-        if not self.u_min < self.u_max:
-            raise ParameterError(f"u_min must be < u_max, got u_min={u_min!r}, u_max={u_max!r}")
         self.reach = in_range("reach", _REACH[variant] if reach is None else reach, 0.0, 1.0)
         if self.reach >= 1.0:
             raise ParameterError(f"reach must be < 1, got {reach!r}")
         self.period_s = None if period_s is None else positive("period_s", period_s)
         beta = _BETA[variant] if beta is None else beta
-        self.disturbance_observer = _flag("disturbance_observer", disturbance_observer)
+        self.disturbance_observer = flag("disturbance_observer", disturbance_observer)
         if variant == "paper":
             self.observer = PaperObserver(model, estimate=self.disturbance_observer)
         elif variant == "delay":
@@ -126,7 +99,6 @@ class _SlidingMode:
             self.observer = PeriodicObserver(model, beta=beta, predictor=predictor,
                                              period_samples=n, learn=learn)
         self.preview = self.observer.horizon + 1
-        self.last: StepInfo | None = None
         self._r_prev: float | None = None
         self._r_before: float | None = None
         self._u = 0.0
@@ -175,16 +147,7 @@ class _SlidingMode:
             If either input is not finite; the controller's state is unchanged,
             so the caller can vent the rig and stop, or skip the sample.
         """
-        try:
-            y = float(y_deg)
-            r_next = float(ref_ahead_deg)
-        except (TypeError, ValueError):
-            raise MeasurementError(f"measured angle and reference must be numbers, got "
-                                   f"{y_deg!r} and {ref_ahead_deg!r}") from None
-        if not math.isfinite(y):
-            raise MeasurementError(f"measured angle must be finite, got {y_deg!r}")
-        if not math.isfinite(r_next):
-            raise MeasurementError(f"reference must be finite, got {ref_ahead_deg!r}")
+        y, r_next = self._inputs(y_deg, ref_ahead_deg)
         r_now = r_next if self._r_prev is None else self._r_prev
         y_now, a, b = self.observer.measure(y)
         w = self.observer.guard  # the first-cycle guard: the delay law's reaching factor
@@ -195,7 +158,7 @@ class _SlidingMode:
         s = self._surface(e, e_before)
         e_next = self._next_error(s)
         u_raw = (r_next - e_next - a) / b
-        u = min(max(u_raw, self.u_min), self.u_max)
+        u = self._clip(u_raw)
         self.observer.commit(u)
         self._r_before = r_now
         self._r_prev = r_next
@@ -203,10 +166,6 @@ class _SlidingMode:
         self.last = StepInfo(e_k=e, S_k=s, p_hat_k=self.observer.p_hat, y_pred_k=y_now,
                              u_raw=u_raw, u_k=u)
         return u
-
-    def run(self, y_meas, ref_ahead) -> list[float]:
-        """Open-loop replay: step through paired sequences, return the inputs."""
-        return [self.step(y, r) for y, r in zip(y_meas, ref_ahead, strict=True)]
 
 
 class DFISMC(_SlidingMode):
@@ -266,9 +225,7 @@ class DFISMC(_SlidingMode):
                  period_s: float | None = None, learn: float = DEFAULT_LEARN,
                  disturbance_observer: bool = True) -> None:
         self.alpha = in_range("alpha", alpha, 0.0, 1.0, lo_open=True)
-        self.k_i = finite("k_i", k_i)
-        if self.k_i < 0.0:
-            raise ParameterError(f"k_i must be >= 0, got {k_i!r}")
+        self.k_i = nonnegative("k_i", k_i)
         self.memory_s = positive("memory_s", memory_s)
         super().__init__(model, u_min=u_min, u_max=u_max, variant=variant, reach=reach,
                          beta=beta, predictor=predictor, period_s=period_s, learn=learn,
@@ -325,9 +282,7 @@ class DSMC(_SlidingMode):
         self.lam = finite("lam", lam)
         if self.lam <= -1.0:
             raise ParameterError(f"lam must be > -1, got {lam!r}")
-        self.k_sw = finite("k_sw", k_sw)
-        if self.k_sw < 0.0:
-            raise ParameterError(f"k_sw must be >= 0, got {k_sw!r}")
+        self.k_sw = nonnegative("k_sw", k_sw)
         self._e: float = 0.0
         super().__init__(model, u_min=u_min, u_max=u_max, variant=variant, reach=reach,
                          beta=beta, predictor=predictor, period_s=period_s, learn=learn,

@@ -32,11 +32,10 @@ the model's delay is right, so the loop is kept no faster than that delay.
 from __future__ import annotations
 
 import math
-from collections import deque
 
-from ._checks import MeasurementError, ParameterError, finite, positive
-from .model import PAPER_MODEL, SOPDTModel
-from .smc import DEFAULT_LIMITS_MPA, StepInfo
+from ._checks import ParameterError, in_range, nonnegative, positive
+from ._law import DEFAULT_LIMITS_MPA, Law, StepInfo
+from .model import PAPER_MODEL, DelayFreeCopy, SOPDTModel
 
 __all__ = ["PISmith", "simc_gains"]
 
@@ -75,7 +74,7 @@ def simc_gains(model: SOPDTModel, tau_c_s: float | None = None) -> dict[str, flo
             "tau_c_s": tau_c, "tau_s": tau}
 
 
-class PISmith:
+class PISmith(Law):
     """PI control on a Smith predictor of the SOPDT model, with reference feedforward.
 
     Parameters
@@ -112,32 +111,20 @@ class PISmith:
                  tt_s: float | None = None, feedforward: float = 1.0,
                  u_min: float = DEFAULT_LIMITS_MPA[0],
                  u_max: float = DEFAULT_LIMITS_MPA[1]) -> None:
-        if not isinstance(model, SOPDTModel):
-            raise ParameterError(f"model must be an SOPDTModel, got {type(model).__name__}")
-        self.model = model
-        self.ts = model.ts
+        super().__init__(model, u_min, u_max)
         rule = simc_gains(model, tau_c_s) if kp is None or ti_s is None else {}
         self.tau_c_s = rule.get("tau_c_s", tau_c_s)
-        self.kp = finite("kp", rule["kp"] if kp is None else kp)
-        if self.kp < 0.0:
-            raise ParameterError(f"kp must be >= 0, got {kp!r}")
+        self.kp = nonnegative("kp", rule["kp"] if kp is None else kp)
         self.ti_s = positive("ti_s", rule["ti_s"] if ti_s is None else ti_s)
         self.tt_s = self.ti_s if tt_s is None else positive("tt_s", tt_s)
-        self.feedforward = finite("feedforward", feedforward)
-        if not 0.0 <= self.feedforward <= 1.0:
-            raise ParameterError(f"feedforward must be in [0, 1], got {feedforward!r}")
-        self.u_min = finite("u_min", u_min)
-        self.u_max = finite("u_max", u_max)
-        if not self.u_min < self.u_max:
-            raise ParameterError(f"u_min must be < u_max, got u_min={u_min!r}, u_max={u_max!r}")
+        self.feedforward = in_range("feedforward", feedforward, 0, 1)
+        self.ym = DelayFreeCopy(model)  # the Smith predictor's ym_k, ym_{k-d}
         self.preview = model.d + 1
         self.reset()
 
     def reset(self) -> None:
         """Return to the state before the first step."""
-        self._ym = deque([0.0] * (self.model.d + 1), maxlen=self.model.d + 1)  # ym_(k-d)..ym_k
-        self._ym1 = 0.0  # ym_(k-1)
-        self._u1 = 0.0  # u_(k-1)
+        self.ym.reset()
         self._r: list[float] | None = None  # r_(k+d-1), r_(k+d): the previewed history
         self._i = 0.0  # integral term [MPa]
         self.last: StepInfo | None = None
@@ -162,32 +149,18 @@ class PISmith:
         MeasurementError
             If either input is not finite; the state is unchanged.
         """
-        try:
-            y, r_next = float(y_deg), float(ref_ahead_deg)
-        except (TypeError, ValueError):
-            raise MeasurementError(f"measured angle and reference must be numbers, got "
-                                   f"{y_deg!r} and {ref_ahead_deg!r}") from None
-        if not (math.isfinite(y) and math.isfinite(r_next)):
-            raise MeasurementError(f"measured angle and reference must be finite, got "
-                                   f"{y_deg!r} and {ref_ahead_deg!r}")
+        y, r_next = self._inputs(y_deg, ref_ahead_deg)
         m = self.model
         r_before, r_now = self._r if self._r is not None else (r_next, r_next)
-        mismatch = y - self._ym[0]
-        y_hat = self._ym[-1] + mismatch
+        mismatch = y - self.ym.delayed
+        y_hat = self.ym.now + mismatch
         e = r_now - y_hat
         u_ff = (r_next + m.a1 * r_now + m.a2 * r_before) / m.b_sum
         u_raw = self.feedforward * u_ff + self.kp * e + self._i
-        u = min(max(u_raw, self.u_min), self.u_max)
+        u = self._clip(u_raw)
         self._i += self.ts * (self.kp * e / self.ti_s + (u - u_raw) / self.tt_s)
-        ym_next = m.next_output(self._ym[-1], self._ym1, u, self._u1)
-        self._ym1 = self._ym[-1]
-        self._ym.append(ym_next)
-        self._u1 = u
+        self.ym.commit(u)
         self._r = [r_now, r_next]
         self.last = StepInfo(e_k=e, S_k=math.nan, p_hat_k=mismatch, y_pred_k=y_hat,
                              u_raw=u_raw, u_k=u)
         return u
-
-    def run(self, y_meas, ref_ahead) -> list[float]:
-        """Open-loop replay: step through paired sequences, return the inputs."""
-        return [self.step(y, r) for y, r in zip(y_meas, ref_ahead, strict=True)]

@@ -166,8 +166,8 @@ def test_without_the_disturbance_observer_the_delay_law_regulates_the_smith_pred
                 ob = ctl.observer
                 assert ctl.last.p_hat_k == 0.0 and ob.theta == 0.0
                 # the model output corrected by the mismatch as measured (after the
-                # commit the model output of this step is ob._ym1)
-                assert ctl.last.y_pred_k == (ob._ym1 + ob.offset) + ob._y0
+                # commit the model output of this step is ob.ym.before)
+                assert ctl.last.y_pred_k == (ob.ym.before + ob.offset) + ob._y0
             y = plant.step(u)
     assert np.max(np.abs(np.subtract(us[True], us[False]))) > 1e-3
 
