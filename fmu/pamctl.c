@@ -8,6 +8,7 @@
 #include "pamctl.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -20,6 +21,21 @@ static int fail(char *msg, size_t len, const char *what, double got, const char 
     }
     return PAMCTL_EPARAM;
 }
+
+/* A message of its own: printf-style into msg, returns PAMCTL_EPARAM. */
+static int failf(char *msg, size_t len, const char *fmt, ...)
+{
+    va_list ap;
+    if (msg != NULL && len > 0) {
+        va_start(ap, fmt);
+        vsnprintf(msg, len, fmt, ap);
+        va_end(ap);
+    }
+    return PAMCTL_EPARAM;
+}
+
+/* x in [0, 1) and finite */
+static int unit_open(double x) { return isfinite(x) && x >= 0.0 && x < 1.0; }
 
 long pamctl_memory_samples(double memory_s, double ts)
 {
@@ -36,6 +52,72 @@ long pamctl_memory_samples(double memory_s, double ts)
     return (long)n;
 }
 
+/* controllers.model.SOPDTModel.__post_init__ */
+static int check_model(const pamctl_params *p, char *msg, size_t len)
+{
+    if (!isfinite(p->a1)) return fail(msg, len, "a1", p->a1, "finite");
+    if (!isfinite(p->a2)) return fail(msg, len, "a2", p->a2, "finite");
+    if (!isfinite(p->b1)) return fail(msg, len, "b1", p->b1, "finite");
+    if (!isfinite(p->b2)) return fail(msg, len, "b2", p->b2, "finite");
+    if (!(isfinite(p->ts) && p->ts > 0.0)) return fail(msg, len, "ts", p->ts, "> 0 [s]");
+    if (p->d < 0 || p->d > 100000000L) {
+        return fail(msg, len, "d", (double)p->d, "in [0, 1e8] samples");
+    }
+    if (p->b1 + p->b2 == 0.0) {
+        return failf(msg, len, "b1 + b2 must not be zero (the model has no input gain), "
+                     "got b1=%.17g, b2=%.17g", p->b1, p->b2);
+    }
+    return PAMCTL_OK;
+}
+
+/* controllers.smc.DFISMC.__init__ and DSMC.__init__: the surfaces */
+static int check_surface(const pamctl_params *p, char *msg, size_t len)
+{
+    if (p->law == PAMCTL_LAW_DFISMC) {
+        if (!(isfinite(p->alpha) && p->alpha > 0.0 && p->alpha <= 1.0)) {
+            return fail(msg, len, "alpha", p->alpha, "in (0, 1]");
+        }
+        if (!(isfinite(p->k_i) && p->k_i >= 0.0)) return fail(msg, len, "K_I", p->k_i, ">= 0");
+        if (!(isfinite(p->memory_s) && p->memory_s > 0.0)) {
+            return fail(msg, len, "memory", p->memory_s, "> 0 [s]");
+        }
+        if (pamctl_memory_samples(p->memory_s, p->ts) < 1) {
+            return failf(msg, len, "memory must be at least one sample (ts=%.17g s) and at "
+                         "most %ld samples, got %.17g s", p->ts, PAMCTL_MAX_MEMORY_SAMPLES,
+                         p->memory_s);
+        }
+        return PAMCTL_OK;
+    }
+    if (p->law == PAMCTL_LAW_DSMC) {
+        if (!(isfinite(p->lam) && p->lam > -1.0)) return fail(msg, len, "lambda", p->lam, "> -1");
+        if (!(isfinite(p->k_sw) && p->k_sw >= 0.0)) {
+            return fail(msg, len, "K_sw", p->k_sw, ">= 0 [deg]");
+        }
+        return PAMCTL_OK;
+    }
+    return fail(msg, len, "law", (double)p->law, "0 (DFISMC) or 1 (DSMC)");
+}
+
+/* controllers._law.Law.__init__ (the limits) and smc._SlidingMode.__init__ */
+static int check_law(const pamctl_params *p, char *msg, size_t len)
+{
+    if (!isfinite(p->u_min)) return fail(msg, len, "u_min", p->u_min, "finite [MPa]");
+    if (!isfinite(p->u_max)) return fail(msg, len, "u_max", p->u_max, "finite [MPa]");
+    if (!(p->u_min < p->u_max)) {
+        return failf(msg, len, "u_min must be < u_max, got u_min=%.17g, u_max=%.17g MPa",
+                     p->u_min, p->u_max);
+    }
+    if (p->variant != PAMCTL_VARIANT_DELAY && p->variant != PAMCTL_VARIANT_PAPER
+        && p->variant != PAMCTL_VARIANT_REPETITIVE) {
+        return fail(msg, len, "variant", (double)p->variant,
+                    "0 (delay), 1 (paper) or 2 (repetitive)");
+    }
+    if (isnan(p->reach) || p->reach >= 1.0 || isinf(p->reach)) {
+        return fail(msg, len, "reach", p->reach, "in [0, 1) (negative: the variant's default)");
+    }
+    return PAMCTL_OK;
+}
+
 /* controllers.periodic.PeriodicObserver.__init__ */
 static int check_memory(const pamctl_params *p, char *msg, size_t len)
 {
@@ -45,12 +127,9 @@ static int check_memory(const pamctl_params *p, char *msg, size_t len)
     }
     n = p->period_s / p->ts;
     if (p->period_s > 0.0 && !(n >= 3.0 && n <= PAMCTL_MAX_PERIOD_SAMPLES)) {
-        if (msg != NULL && len > 0) {
-            snprintf(msg, len, "period must be 3 to %.17g samples of ts=%.17g s (or 0: no "
+        return failf(msg, len, "period must be 3 to %.17g samples of ts=%.17g s (or 0: no "
                      "disturbance memory), got %.17g s", PAMCTL_MAX_PERIOD_SAMPLES, p->ts,
                      p->period_s);
-        }
-        return PAMCTL_EPARAM;
     }
     if (!(isfinite(p->learn) && p->learn >= 0.0 && p->learn <= 1.0)) {
         return fail(msg, len, "learn", p->learn, "in [0, 1]");
@@ -64,68 +143,10 @@ static int check_memory(const pamctl_params *p, char *msg, size_t len)
     return PAMCTL_OK;
 }
 
-int pamctl_check(const pamctl_params *p, char *msg, size_t len)
+/* controllers.observer.DelayObserver.__init__ (not built for the paper variant), the
+ * observer switch and the memory of the repetitive variant */
+static int check_observer(const pamctl_params *p, char *msg, size_t len)
 {
-    /* controllers.model.SOPDTModel.__post_init__ */
-    if (!isfinite(p->a1)) return fail(msg, len, "a1", p->a1, "finite");
-    if (!isfinite(p->a2)) return fail(msg, len, "a2", p->a2, "finite");
-    if (!isfinite(p->b1)) return fail(msg, len, "b1", p->b1, "finite");
-    if (!isfinite(p->b2)) return fail(msg, len, "b2", p->b2, "finite");
-    if (!(isfinite(p->ts) && p->ts > 0.0)) return fail(msg, len, "ts", p->ts, "> 0 [s]");
-    if (p->d < 0 || p->d > 100000000L) {
-        return fail(msg, len, "d", (double)p->d, "in [0, 1e8] samples");
-    }
-    if (p->b1 + p->b2 == 0.0) {
-        if (msg != NULL && len > 0) {
-            snprintf(msg, len, "b1 + b2 must not be zero (the model has no input gain), "
-                     "got b1=%.17g, b2=%.17g", p->b1, p->b2);
-        }
-        return PAMCTL_EPARAM;
-    }
-    /* the surfaces */
-    if (p->law == PAMCTL_LAW_DFISMC) {
-        if (!(isfinite(p->alpha) && p->alpha > 0.0 && p->alpha <= 1.0)) {
-            return fail(msg, len, "alpha", p->alpha, "in (0, 1]");
-        }
-        if (!(isfinite(p->k_i) && p->k_i >= 0.0)) return fail(msg, len, "K_I", p->k_i, ">= 0");
-        if (!(isfinite(p->memory_s) && p->memory_s > 0.0)) {
-            return fail(msg, len, "memory", p->memory_s, "> 0 [s]");
-        }
-        if (pamctl_memory_samples(p->memory_s, p->ts) < 1) {
-            if (msg != NULL && len > 0) {
-                snprintf(msg, len, "memory must be at least one sample (ts=%.17g s) and at "
-                         "most %ld samples, got %.17g s", p->ts, PAMCTL_MAX_MEMORY_SAMPLES,
-                         p->memory_s);
-            }
-            return PAMCTL_EPARAM;
-        }
-    } else if (p->law == PAMCTL_LAW_DSMC) {
-        if (!(isfinite(p->lam) && p->lam > -1.0)) return fail(msg, len, "lambda", p->lam, "> -1");
-        if (!(isfinite(p->k_sw) && p->k_sw >= 0.0)) {
-            return fail(msg, len, "K_sw", p->k_sw, ">= 0 [deg]");
-        }
-    } else {
-        return fail(msg, len, "law", (double)p->law, "0 (DFISMC) or 1 (DSMC)");
-    }
-    /* controllers.smc._SlidingMode.__init__ */
-    if (!isfinite(p->u_min)) return fail(msg, len, "u_min", p->u_min, "finite [MPa]");
-    if (!isfinite(p->u_max)) return fail(msg, len, "u_max", p->u_max, "finite [MPa]");
-    if (!(p->u_min < p->u_max)) {
-        if (msg != NULL && len > 0) {
-            snprintf(msg, len, "u_min must be < u_max, got u_min=%.17g, u_max=%.17g MPa",
-                     p->u_min, p->u_max);
-        }
-        return PAMCTL_EPARAM;
-    }
-    if (p->variant != PAMCTL_VARIANT_DELAY && p->variant != PAMCTL_VARIANT_PAPER
-        && p->variant != PAMCTL_VARIANT_REPETITIVE) {
-        return fail(msg, len, "variant", (double)p->variant,
-                    "0 (delay), 1 (paper) or 2 (repetitive)");
-    }
-    if (isnan(p->reach) || p->reach >= 1.0 || isinf(p->reach)) {
-        return fail(msg, len, "reach", p->reach, "in [0, 1) (negative: the variant's default)");
-    }
-    /* controllers.observer.DelayObserver.__init__ (not built for the paper variant) */
     if (p->variant != PAMCTL_VARIANT_PAPER && !(isfinite(p->beta) && p->beta < 1.0)) {
         return fail(msg, len, "beta", p->beta, "in [0, 1) (negative: the variant's default)");
     }
@@ -138,11 +159,8 @@ int pamctl_check(const pamctl_params *p, char *msg, size_t len)
                     "0 (off) or 1 (on)");
     }
     if (p->variant == PAMCTL_VARIANT_REPETITIVE && !p->disturbance_observer) {
-        if (msg != NULL && len > 0) {
-            snprintf(msg, len, "disturbance_observer=false needs variant delay or paper: the "
+        return failf(msg, len, "disturbance_observer=false needs variant delay or paper: the "
                      "repetitive variant's memory is its disturbance observer");
-        }
-        return PAMCTL_EPARAM;
     }
     if (p->variant == PAMCTL_VARIANT_REPETITIVE) {
         int rc = check_memory(p, msg, len);
@@ -158,34 +176,44 @@ int pamctl_check(const pamctl_params *p, char *msg, size_t len)
     if (!(isfinite(p->p_max_rls) && p->p_max_rls > 0.0)) {
         return fail(msg, len, "RLS p_max", p->p_max_rls, "> 0");
     }
-    if (!(isfinite(p->default_reach) && p->default_reach >= 0.0 && p->default_reach < 1.0)) {
+    return PAMCTL_OK;
+}
+
+/* the variants' defaults (controllers.smc._REACH, _BETA) and eq. 3 (pamsim.pressure.split) */
+static int check_defaults(const pamctl_params *p, char *msg, size_t len)
+{
+    if (!unit_open(p->default_reach)) {
         return fail(msg, len, "default reach", p->default_reach, "in [0, 1)");
     }
-    if (!(isfinite(p->default_reach_repetitive) && p->default_reach_repetitive >= 0.0
-          && p->default_reach_repetitive < 1.0)) {
+    if (!unit_open(p->default_reach_repetitive)) {
         return fail(msg, len, "default reach (repetitive)", p->default_reach_repetitive,
                     "in [0, 1)");
     }
-    if (!(isfinite(p->default_beta) && p->default_beta >= 0.0 && p->default_beta < 1.0)) {
+    if (!unit_open(p->default_beta)) {
         return fail(msg, len, "default beta", p->default_beta, "in [0, 1)");
     }
-    if (!(isfinite(p->default_beta_repetitive) && p->default_beta_repetitive >= 0.0
-          && p->default_beta_repetitive < 1.0)) {
+    if (!unit_open(p->default_beta_repetitive)) {
         return fail(msg, len, "default beta (repetitive)", p->default_beta_repetitive,
                     "in [0, 1)");
     }
-    /* pamsim.pressure.split */
     if (!(isfinite(p->p_max_mpa) && p->p_max_mpa > 0.0)) {
         return fail(msg, len, "P_max", p->p_max_mpa, "> 0 [MPa]");
     }
     if (!(p->p0_mpa >= 0.0 && p->p0_mpa <= p->p_max_mpa)) {
-        if (msg != NULL && len > 0) {
-            snprintf(msg, len, "P0 must be within [0, %.17g] MPa, got %.17g", p->p_max_mpa,
+        return failf(msg, len, "P0 must be within [0, %.17g] MPa, got %.17g", p->p_max_mpa,
                      p->p0_mpa);
-        }
-        return PAMCTL_EPARAM;
     }
     return PAMCTL_OK;
+}
+
+int pamctl_check(const pamctl_params *p, char *msg, size_t len)
+{
+    int rc = check_model(p, msg, len);
+    if (rc == PAMCTL_OK) rc = check_surface(p, msg, len);
+    if (rc == PAMCTL_OK) rc = check_law(p, msg, len);
+    if (rc == PAMCTL_OK) rc = check_observer(p, msg, len);
+    if (rc == PAMCTL_OK) rc = check_defaults(p, msg, len);
+    return rc;
 }
 
 /* ------------------------------------------------------------ lifecycle -- */
@@ -203,21 +231,11 @@ void pamctl_free(pamctl *c)
     c->w = c->w_old = c->buf = c->hist = c->mem = NULL;
 }
 
-int pamctl_init(pamctl *c, const pamctl_params *p, pamctl_calloc_fn alloc,
-                pamctl_free_fn release, char *msg, size_t len)
+/* reach None -> 0 (paper), DEFAULT_REACH (delay) or REACH_REPETITIVE; beta None ->
+ * DEFAULT_BETA (delay) or DEFAULT_BETA_PERIODIC (controllers.smc._REACH, _BETA); the
+ * memory's cells, rounded half up, between 3 and MAX_CELLS (PeriodicObserver.__init__) */
+static void resolve(pamctl *c, const pamctl_params *p)
 {
-    int rc;
-    long i, n = 1, nh;
-    memset(c, 0, sizeof(*c));
-    rc = pamctl_check(p, msg, len);
-    if (rc != PAMCTL_OK) {
-        return rc;
-    }
-    c->p = *p;
-    c->alloc = alloc;
-    c->release = release;
-    /* reach None -> 0 (paper), DEFAULT_REACH (delay) or REACH_REPETITIVE; beta None ->
-     * DEFAULT_BETA (delay) or DEFAULT_BETA_PERIODIC (controllers.smc._REACH, _BETA) */
     if (p->reach < 0.0) {
         c->reach = p->variant == PAMCTL_VARIANT_PAPER ? 0.0
                  : p->variant == PAMCTL_VARIANT_DELAY ? p->default_reach
@@ -231,7 +249,6 @@ int pamctl_init(pamctl *c, const pamctl_params *p, pamctl_calloc_fn alloc,
     } else {
         c->beta = p->beta;
     }
-    /* PeriodicObserver.__init__: cells round half up, between 3 and MAX_CELLS */
     if (p->variant == PAMCTL_VARIANT_REPETITIVE && p->period_s > 0.0) {
         double cells;
         c->period = p->period_s / p->ts;
@@ -242,16 +259,18 @@ int pamctl_init(pamctl *c, const pamctl_params *p, pamctl_calloc_fn alloc,
         c->width = c->period / (double)c->cells;
     }
     c->preview = (p->variant == PAMCTL_VARIANT_PAPER ? 0 : p->d) + 1;
-    if (p->law == PAMCTL_LAW_DFISMC) {
-        n = pamctl_memory_samples(p->memory_s, p->ts);
-    }
-    c->n = n;
-    nh = p->d + 1;
-    c->w = (double *)alloc((size_t)n, sizeof(double));
-    c->w_old = (double *)alloc((size_t)n, sizeof(double));
-    c->buf = (double *)alloc((size_t)(2 * n), sizeof(double));
-    c->hist = (double *)alloc((size_t)nh, sizeof(double));
-    c->mem = (double *)alloc((size_t)(c->cells > 0 ? c->cells : 1), sizeof(double));
+    c->n = p->law == PAMCTL_LAW_DFISMC ? pamctl_memory_samples(p->memory_s, p->ts) : 1;
+}
+
+/* The ring buffers: the fractional integral's, the model's history, the memory's cells. */
+static int allocate(pamctl *c, char *msg, size_t len)
+{
+    const long n = c->n, nh = c->p.d + 1;
+    c->w = (double *)c->alloc((size_t)n, sizeof(double));
+    c->w_old = (double *)c->alloc((size_t)n, sizeof(double));
+    c->buf = (double *)c->alloc((size_t)(2 * n), sizeof(double));
+    c->hist = (double *)c->alloc((size_t)nh, sizeof(double));
+    c->mem = (double *)c->alloc((size_t)(c->cells > 0 ? c->cells : 1), sizeof(double));
     if (c->w == NULL || c->w_old == NULL || c->buf == NULL || c->hist == NULL
         || c->mem == NULL) {
         pamctl_free(c);
@@ -261,18 +280,45 @@ int pamctl_init(pamctl *c, const pamctl_params *p, pamctl_calloc_fn alloc,
         }
         return PAMCTL_ENOMEM;
     }
+    return PAMCTL_OK;
+}
+
+/* controllers.foi.fractional_weights: diff of i^alpha times ts^alpha / Gamma(alpha+1) */
+static void foi_weights(pamctl *c)
+{
+    const long n = c->n;
+    const double scale = pow(c->p.ts, c->p.alpha) / tgamma(c->p.alpha + 1.0);
+    double prev = 0.0;  /* 0^alpha, alpha > 0 */
+    long i;
+    for (i = 0; i < n; i++) {
+        double cur = pow((double)(i + 1), c->p.alpha);
+        c->w[i] = (cur - prev) * scale;
+        prev = cur;
+    }
+    for (i = 0; i < n; i++) {
+        c->w_old[i] = c->w[n - 1 - i];
+    }
+}
+
+int pamctl_init(pamctl *c, const pamctl_params *p, pamctl_calloc_fn alloc,
+                pamctl_free_fn release, char *msg, size_t len)
+{
+    int rc;
+    memset(c, 0, sizeof(*c));
+    rc = pamctl_check(p, msg, len);
+    if (rc != PAMCTL_OK) {
+        return rc;
+    }
+    c->p = *p;
+    c->alloc = alloc;
+    c->release = release;
+    resolve(c, p);
+    rc = allocate(c, msg, len);
+    if (rc != PAMCTL_OK) {
+        return rc;
+    }
     if (p->law == PAMCTL_LAW_DFISMC) {
-        /* controllers.foi.fractional_weights: diff of i^alpha times ts^alpha / Gamma(alpha+1) */
-        double scale = pow(p->ts, p->alpha) / tgamma(p->alpha + 1.0);
-        double prev = 0.0;  /* 0^alpha, alpha > 0 */
-        for (i = 0; i < n; i++) {
-            double cur = pow((double)(i + 1), p->alpha);
-            c->w[i] = (cur - prev) * scale;
-            prev = cur;
-        }
-        for (i = 0; i < n; i++) {
-            c->w_old[i] = c->w[n - 1 - i];
-        }
+        foi_weights(c);
     }
     pamctl_reset(c);
     return PAMCTL_OK;
@@ -426,38 +472,31 @@ static void delay_rls(pamctl *c, double x, double target)
     c->theta = theta;
 }
 
-/* DelayObserver.measure */
-static void delay_measure(pamctl *c, double y, double *y_now, double *a, double *b)
+/* DelayObserver._correction: the offset's low-pass, or the mismatch as measured (the
+ * Smith predictor, no estimate); the starting angle as the three tails */
+static double delay_correction(pamctl *c, double delta, double x, double tails[3])
+{
+    if (c->p.disturbance_observer) {
+        c->offset = c->beta * c->offset + (1.0 - c->beta) * (delta - c->theta * x);
+    } else {
+        c->offset = delta;
+    }
+    tails[0] = tails[1] = tails[2] = c->y0;
+    return c->offset;
+}
+
+/* DelayObserver._predict: the model's output times 1 + theta, the correction added */
+static void deadtime_predict(pamctl *c, double base, const double tails[3], double *y_now,
+                             double *a, double *b)
 {
     const pamctl_params *m = &c->p;
-    double ym_d, delta, g, free_resp;
-    if (!c->has_y0) {
-        c->y0 = y;  /* the model is linear about the starting angle */
-        c->has_y0 = 1;
-    }
-    ym_d = c->hist[c->hpos] + c->y0;
-    delta = y - ym_d;
-    if (!m->disturbance_observer) {
-        /* DelayObserver._smith: the mismatch as measured, held over the dead time */
-        c->offset = delta;
-        *y_now = c->ym + delta + c->y0;
-        c->y_before = c->ym1 + delta + c->y0;
-        c->p_hat = 0.0;
-        free_resp = -m->a1 * c->ym - m->a2 * c->ym1;
-        *a = free_resp + delta + c->y0;
-        *b = m->b1 + m->b2;
-        return;
-    }
-    if (m->predictor == PAMCTL_PREDICTOR_GAIN) {
-        delay_rls(c, ym_d - c->y0, delta);
-    }
-    c->offset = c->beta * c->offset + (1.0 - c->beta) * (delta - c->theta * (ym_d - c->y0));
-    g = 1.0 + c->theta;
-    *y_now = g * c->ym + c->offset + c->y0;
-    c->y_before = g * c->ym1 + c->offset + c->y0;
-    c->p_hat = *y_now - (c->ym + c->y0);
+    const double g = 1.0 + c->theta;
+    double free_resp;
+    *y_now = g * c->ym + base + tails[1];
+    c->y_before = g * c->ym1 + base + tails[0];
+    c->p_hat = m->disturbance_observer ? *y_now - (c->ym + c->y0) : 0.0;
     free_resp = -m->a1 * c->ym - m->a2 * c->ym1;
-    *a = g * free_resp + c->offset + c->y0;
+    *a = g * free_resp + base + tails[2];
     *b = g * (m->b1 + m->b2);
 }
 
@@ -547,35 +586,45 @@ static double periodic_guard(const pamctl *c, long long k)
     return 0.0 >= 2.0 - x ? 0.0 : 2.0 - x;  /* max(0.0, 2.0 - x) */
 }
 
-/* PeriodicObserver.measure */
-static void periodic_measure(pamctl *c, double y, double *y_now, double *a, double *b)
+/* PeriodicObserver._correction: the two slow low-passes, the guard's fast offset, the
+ * memory's learning and the memory read ahead as the tails */
+static double periodic_correction(pamctl *c, double delta, double x, double tails[3])
 {
-    const pamctl_params *m = &c->p;
-    const long long k = c->k, d = m->d;
-    double ym_d, delta, innovation, g, base, free_resp, w;
-    if (!c->has_y0) {
-        c->y0 = y;  /* the model is linear about the starting angle */
-        c->has_y0 = 1;
-    }
-    ym_d = c->hist[c->hpos] + c->y0;
-    delta = y - ym_d - periodic_memory(c, k);
-    if (m->predictor == PAMCTL_PREDICTOR_GAIN) {
-        delay_rls(c, ym_d - c->y0, delta);
-    }
-    innovation = delta - c->theta * (ym_d - c->y0);
+    const long long k = c->k, d = c->p.d;
+    const double innovation = delta - c->theta * x;
+    double w;
     c->o1 = c->beta * c->o1 + (1.0 - c->beta) * innovation;
     c->offset = c->beta * c->offset + (1.0 - c->beta) * c->o1;
     c->fast = c->p.default_beta * c->fast + (1.0 - c->p.default_beta) * innovation;
     periodic_learn(c, k, innovation);
     w = c->guard = periodic_guard(c, k);
-    g = 1.0 + c->theta;
-    base = (w * c->fast + (1.0 - w) * c->offset) + c->y0;
-    *y_now = g * c->ym + base + periodic_memory(c, k + d);
-    c->y_before = g * c->ym1 + base + periodic_memory(c, k + d - 1);
-    c->p_hat = *y_now - (c->ym + c->y0);
-    free_resp = -m->a1 * c->ym - m->a2 * c->ym1;
-    *a = g * free_resp + base + periodic_memory(c, k + d + 1);
-    *b = g * (m->b1 + m->b2);
+    tails[0] = periodic_memory(c, k + d - 1);
+    tails[1] = periodic_memory(c, k + d);
+    tails[2] = periodic_memory(c, k + d + 1);
+    return (w * c->fast + (1.0 - w) * c->offset) + c->y0;
+}
+
+/* DelayObserver.measure: the one measurement step of the dead-time observers (delay and
+ * repetitive variants); the repetitive one takes what its memory expects out of the
+ * mismatch (PeriodicObserver._mismatch) */
+static void deadtime_measure(pamctl *c, double y, double *y_now, double *a, double *b)
+{
+    const pamctl_params *m = &c->p;
+    const int periodic = m->variant == PAMCTL_VARIANT_REPETITIVE;
+    double ym_d, x, delta, base, tails[3];
+    if (!c->has_y0) {
+        c->y0 = y;  /* the model is linear about the starting angle */
+        c->has_y0 = 1;
+    }
+    ym_d = c->hist[c->hpos] + c->y0;
+    x = ym_d - c->y0;
+    delta = periodic ? y - ym_d - periodic_memory(c, c->k) : y - ym_d;
+    if (m->disturbance_observer && m->predictor == PAMCTL_PREDICTOR_GAIN) {
+        delay_rls(c, x, delta);
+    }
+    base = periodic ? periodic_correction(c, delta, x, tails)
+                    : delay_correction(c, delta, x, tails);
+    deadtime_predict(c, base, tails, y_now, a, b);
 }
 
 /* ----------------------------------------------------------------- step -- */
@@ -598,71 +647,71 @@ void pamctl_initial_out(const pamctl_params *p, pamctl_out *out)
     pamctl_split(0.0, p->p0_mpa, p->p_max_mpa, &out->p_a, &out->p_p);
 }
 
-int pamctl_step(pamctl *c, double y, double r_next, pamctl_out *out)
+/* What a step changes before its commit, to undo it when the result is not finite: the
+ * controller, and the ring slot and memory cell a step may write. */
+typedef struct {
+    pamctl state;
+    long slot, cell;
+    double slot0, slot1, cell_value;
+} step_undo;
+
+static void undo_save(const pamctl *c, step_undo *u)
 {
-    pamctl saved;
-    double saved_slot0 = 0.0, saved_slot1 = 0.0, saved_cell = 0.0;
-    long slot = c->pos, cell = c->cell;
-    double r_now, y_now, a, b, e, s, e_next, u_raw, u;
-    if (c->buf == NULL || c->hist == NULL) {
-        return PAMCTL_ESTATE;
-    }
-    if (!isfinite(y) || !isfinite(r_next)) {
-        return PAMCTL_EINPUT;  /* MeasurementError: state unchanged */
-    }
-    /* keep what a step changes before the commit, to undo a non-finite result */
-    saved = *c;
+    u->state = *c;
+    u->slot = c->pos;
+    u->cell = c->cell;
+    u->slot0 = u->slot1 = u->cell_value = 0.0;
     if (c->p.law == PAMCTL_LAW_DFISMC) {
-        saved_slot0 = c->buf[slot];
-        saved_slot1 = c->buf[slot + c->n];
+        u->slot0 = c->buf[u->slot];
+        u->slot1 = c->buf[u->slot + c->n];
     }
-    if (cell >= 0 && c->cells > 0) {
-        saved_cell = c->mem[cell];  /* the one cell periodic_learn may rewrite */
+    if (u->cell >= 0 && c->cells > 0) {
+        u->cell_value = c->mem[u->cell];  /* the one cell periodic_learn may rewrite */
     }
-    /* _SlidingMode.step */
-    r_now = c->has_r_prev ? c->r_prev : r_next;
-    if (c->p.variant == PAMCTL_VARIANT_PAPER) {
-        paper_measure(c, y, &y_now, &a, &b);
-    } else if (c->p.variant == PAMCTL_VARIANT_DELAY) {
-        delay_measure(c, y, &y_now, &a, &b);
-    } else {
-        periodic_measure(c, y, &y_now, &a, &b);
+}
+
+static void undo_restore(pamctl *c, const step_undo *u)
+{
+    *c = u->state;
+    if (c->p.law == PAMCTL_LAW_DFISMC) {
+        c->buf[u->slot] = u->slot0;
+        c->buf[u->slot + c->n] = u->slot1;
     }
-    /* the first-cycle guard blends in the delay law's reaching factor */
-    c->rho = c->guard * c->p.default_reach + (1.0 - c->guard) * c->reach;
-    e = r_now - y_now;
+    if (u->cell >= 0 && c->cells > 0) {
+        c->mem[u->cell] = u->cell_value;
+    }
+}
+
+/* DFISMC._surface and _next_error, DSMC._surface and _next_error: S_k from the error,
+ * and the error at k + 1 that makes the reaching law hold */
+static double surface(pamctl *c, double e, double *e_next)
+{
+    double s;
     if (c->p.law == PAMCTL_LAW_DFISMC) {
         double c0, c1;
-        s = e + c->p.k_i * foi_update(c, e);                        /* DFISMC._surface */
-        foi_next_affine(c, &c0, &c1);                              /* DFISMC._next_error */
-        e_next = (c->rho * s - c->p.k_i * c0) / (1.0 + c->p.k_i * c1);
+        s = e + c->p.k_i * foi_update(c, e);
+        foi_next_affine(c, &c0, &c1);
+        *e_next = (c->rho * s - c->p.k_i * c0) / (1.0 + c->p.k_i * c1);
     } else {
-        /* DSMC._surface: e_before = r_before - observer.y_before */
+        /* e_before = r_before - observer.y_before */
         double e_before = c->has_r_before ? c->r_before - c->y_before : e;
         double sign;
         c->e = e;
         s = (e - e_before) + c->p.lam * e;
-        sign = s != 0.0 ? copysign(1.0, s) : 0.0;                  /* DSMC._next_error */
-        e_next = (c->rho * s - c->p.k_sw * sign + c->e) / (1.0 + c->p.lam);
+        sign = s != 0.0 ? copysign(1.0, s) : 0.0;
+        *e_next = (c->rho * s - c->p.k_sw * sign + c->e) / (1.0 + c->p.lam);
     }
-    u_raw = (r_next - e_next - a) / b;
-    if (!isfinite(u_raw) || !isfinite(s) || !isfinite(c->p_hat)) {
-        *c = saved;
-        if (c->p.law == PAMCTL_LAW_DFISMC) {
-            c->buf[slot] = saved_slot0;
-            c->buf[slot + c->n] = saved_slot1;
-        }
-        if (cell >= 0 && c->cells > 0) {
-            c->mem[cell] = saved_cell;
-        }
-        return PAMCTL_ENUM;
-    }
-    u = c->p.u_min > u_raw ? c->p.u_min : u_raw;  /* min(max(u_raw, u_min), u_max) */
-    if (c->p.u_max < u) u = c->p.u_max;
+    return s;
+}
+
+/* The applied input: the observer's commit (PeriodicObserver.commit: the same, and
+ * k + 1) and the step's references kept for the next one */
+static void commit(pamctl *c, double u, double r_now, double r_next)
+{
     if (c->p.variant == PAMCTL_VARIANT_PAPER) {
         paper_commit(c, u);
     } else {
-        delay_commit(c, u);  /* PeriodicObserver.commit: the same, and k + 1 */
+        delay_commit(c, u);
         c->k += 1;
     }
     c->r_before = r_now;
@@ -670,6 +719,38 @@ int pamctl_step(pamctl *c, double y, double r_next, pamctl_out *out)
     c->r_prev = r_next;
     c->has_r_prev = 1;
     c->u = u;
+}
+
+/* controllers.smc._SlidingMode.step */
+int pamctl_step(pamctl *c, double y, double r_next, pamctl_out *out)
+{
+    step_undo undo;
+    double r_now, y_now, a, b, e, s, e_next, u_raw, u;
+    if (c->buf == NULL || c->hist == NULL) {
+        return PAMCTL_ESTATE;
+    }
+    if (!isfinite(y) || !isfinite(r_next)) {
+        return PAMCTL_EINPUT;  /* MeasurementError: state unchanged */
+    }
+    undo_save(c, &undo);
+    r_now = c->has_r_prev ? c->r_prev : r_next;
+    if (c->p.variant == PAMCTL_VARIANT_PAPER) {
+        paper_measure(c, y, &y_now, &a, &b);
+    } else {
+        deadtime_measure(c, y, &y_now, &a, &b);
+    }
+    /* the first-cycle guard blends in the delay law's reaching factor */
+    c->rho = c->guard * c->p.default_reach + (1.0 - c->guard) * c->reach;
+    e = r_now - y_now;
+    s = surface(c, e, &e_next);
+    u_raw = (r_next - e_next - a) / b;
+    if (!isfinite(u_raw) || !isfinite(s) || !isfinite(c->p_hat)) {
+        undo_restore(c, &undo);
+        return PAMCTL_ENUM;
+    }
+    u = c->p.u_min > u_raw ? c->p.u_min : u_raw;  /* min(max(u_raw, u_min), u_max) */
+    if (c->p.u_max < u) u = c->p.u_max;
+    commit(c, u, r_now, r_next);
     out->u = u;
     out->u_raw = u_raw;
     out->e = e;

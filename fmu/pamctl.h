@@ -3,7 +3,7 @@
  *
  * No FMI and no platform dependency: the FMI 2 and FMI 3 wrappers (fmi2.c,
  * fmi3.c) and the test/benchmark programs all use this interface. The code
- * mirrors the Python reference in controllers/ (smc.py, observer.py, periodic.py,
+ * mirrors the Python reference in controllers/ (_law.py, smc.py, observer.py, periodic.py,
  * foi.py) operation by operation, so both produce the same control sequence to
  * rounding.
  *
