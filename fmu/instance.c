@@ -135,7 +135,6 @@ pamfmu *pamfmu_new(const char *name, const char *resources, pamfmu_calloc_fn all
     inst->state = PAMFMU_INSTANTIATED;
     inst->model = NULL;
     load_start_values(inst);
-    inst->step_size = pamfmu_model_step_size(inst);
     pamfmu_model_idle_outputs(inst);
     return inst;
 }
@@ -153,14 +152,21 @@ void pamfmu_delete(pamfmu *inst)
     release(inst);
 }
 
+/* The sample time ts [s]: the model's parameter ts, which is fixed from
+ * ExitInitializationMode on (every model's variable table has it). */
+static double step_size(const pamfmu *inst)
+{
+    return inst->real[VR_ts];
+}
+
 static double sample_time(const pamfmu *inst, unsigned long long n)
 {
-    return inst->start_time + (double)n * inst->step_size;
+    return inst->start_time + (double)n * step_size(inst);
 }
 
 double pamfmu_time(const pamfmu *inst)
 {
-    double ts = inst->model != NULL ? inst->step_size : pamfmu_model_step_size(inst);
+    double ts = step_size(inst);
     double n, grid;
     if (!(ts > 0.0) || !isfinite(ts)) return inst->end_time;
     n = floor((inst->end_time - inst->start_time) / ts + 0.5);
@@ -190,7 +196,6 @@ pamfmu_status pamfmu_exit_init(pamfmu *inst)
     if (!pamfmu_allowed(inst, "ExitInitializationMode", PAMFMU_MASK(PAMFMU_INIT))) {
         return PAMFMU_ERROR;
     }
-    inst->step_size = pamfmu_model_step_size(inst);
     status = pamfmu_model_start(inst);
     if (status > PAMFMU_WARNING) {
         /* stays in initialization mode: the parameters can be corrected */
@@ -219,7 +224,6 @@ pamfmu_status pamfmu_reset(pamfmu *inst)
     load_start_values(inst);
     inst->n_steps = inst->n_latched = 0;
     inst->start_time = inst->end_time = 0.0;
-    inst->step_size = pamfmu_model_step_size(inst);
     pamfmu_model_idle_outputs(inst);
     inst->state = PAMFMU_INSTANTIATED;
     return PAMFMU_OK;
@@ -238,7 +242,7 @@ static void latch_inputs(pamfmu *inst)
  * taken) when it lies before t_end, and computed when its result is due by t_end. */
 static pamfmu_status run_samples(pamfmu *inst, double t_end, int *progressed)
 {
-    double tol = PAMFMU_GRID_REL_TOL * inst->step_size;
+    double tol = PAMFMU_GRID_REL_TOL * step_size(inst);
     unsigned delay = pamfmu_model_output_delay();
     pamfmu_status status, worst = PAMFMU_OK;
     for (;;) {
@@ -268,7 +272,7 @@ pamfmu_status pamfmu_do_step(pamfmu *inst, double t, double h)
     if (!pamfmu_allowed(inst, "DoStep", PAMFMU_MASK(PAMFMU_STEP))) {
         return PAMFMU_ERROR;
     }
-    tol = PAMFMU_GRID_REL_TOL * inst->step_size;
+    tol = PAMFMU_GRID_REL_TOL * step_size(inst);
     if (!(h >= 0.0) || !isfinite(h)) {
         LOG_ERROR(inst, "communicationStepSize must be >= 0 s and finite, got %.17g s", h);
         return PAMFMU_ERROR;

@@ -3,9 +3,10 @@
  * cycle state machine, argument checks and doStep. fmi2.c and fmi3.c translate the
  * FMI calls into these functions and are shared by every model; config.h (generated
  * from the model's variable table) supplies the value references and the variable
- * table; the model's own logic sits behind the pamfmu_model_* hooks declared at the
- * end, implemented once per model (model_ctl.c: DFISMC.fmu and DSMC.fmu; model_rig.c:
- * PAMRig.fmu).
+ * table, in which every model has the fixed parameter ts (the sample time, VR_ts); the
+ * model's own logic sits behind the pamfmu_model_* hooks declared at the end,
+ * implemented once per model (model_ctl.c: DFISMC.fmu and DSMC.fmu; model_rig.c:
+ * PAMRig.fmu; model_ref.c: Reference.fmu).
  */
 #ifndef PAMFMU_INSTANCE_H
 #define PAMFMU_INSTANCE_H
@@ -50,7 +51,6 @@ typedef struct pamfmu {
     double real[PAMFMU_N_VR];   /* Real / Float64 variables by value reference */
     long long ints[PAMFMU_N_VR];  /* Integer / Int32 / enumeration / Boolean variables */
     void *model;                /* the model's run, from ExitInitializationMode to Reset */
-    double step_size;           /* the run's sample time ts [s] */
     double start_time;
     double end_time;            /* where the last communication step ended (the master's) */
     unsigned long long n_steps;   /* samples computed: start + n ts is the next instant */
@@ -109,8 +109,6 @@ pamfmu_status pamfmu_set_int(pamfmu *inst, unsigned vr, unsigned kinds, long lon
  * PAMFMU_LOG_ERROR, giving the expected and the actual value.
  */
 
-/* The model's sample time ts [s], from the current parameters. */
-double pamfmu_model_step_size(const pamfmu *inst);
 /* When a sample's result shows in the outputs, in samples after its instant: 0 (a
  * controller: computed at the instant from the inputs there, seen right after it) or 1
  * (the rig: the state one period later, seen from the next instant on). */

@@ -11,8 +11,6 @@
 
 #define CTL(inst) ((pamctl *)(inst)->model)
 
-double pamfmu_model_step_size(const pamfmu *inst) { return inst->real[VR_ts]; }
-
 /* u_k is computed at t_k from y_k and r_ahead there, and shows right after t_k. */
 unsigned pamfmu_model_output_delay(void) { return 0; }
 

@@ -24,8 +24,6 @@ typedef struct {
 
 #define RUN(inst) ((ref_run *)(inst)->model)
 
-double pamfmu_model_step_size(const pamfmu *inst) { return inst->real[VR_ts]; }
-
 /* The period from t_k ends in the reference at t_(k+1), shown from t_(k+1) on. */
 unsigned pamfmu_model_output_delay(void) { return 1; }
 

@@ -30,8 +30,6 @@ typedef struct {
 
 #define RUN(inst) ((rig_run *)(inst)->model)
 
-double pamfmu_model_step_size(const pamfmu *inst) { return inst->real[VR_ts]; }
-
 /* The period from t_k on dP_k and tau_ext_k ends in the state at t_(k+1), which shows
  * from t_(k+1) on: between two instants the outputs are those of the last one. */
 unsigned pamfmu_model_output_delay(void) { return 1; }
