@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,13 @@ HEAVY = {"mujoco", "fmpy", "rerun", "rerun_cli", "matplotlib", "distributed", "d
          "nidaqmx", "scipy", "pyarrow"}
 MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 500
+#: The packages held to the shorter limit below (a module belongs to one if its dotted
+#: name is the package or starts with it); the rest of the tree keeps the 80 lines above.
+SHORT_FUNCTION_PACKAGES = {"controllers", "pamsim.studies", "pamsim.identification"}
+MAX_SHORT_FUNCTION_LINES = 60
+#: The C sources of fmu/ held to the same 60 lines per function.
+SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",
+                    "pamloop.c"}
 
 
 def _modules():
@@ -110,26 +118,81 @@ def test_function_level_imports_are_heavy_third_party_modules_with_a_reason():
     assert sorted(set(bad)) == []
 
 
+def _function_limit(module: str) -> int:
+    short = any(module == p or module.startswith(p + ".") for p in SHORT_FUNCTION_PACKAGES)
+    return MAX_SHORT_FUNCTION_LINES if short else MAX_FUNCTION_LINES
+
+
 def test_functions_and_modules_stay_small():
     long_functions, long_modules = [], []
-    for _, path in _modules():
+    for module, path in _modules():
         text = path.read_text()
+        limit = _function_limit(module)
         if text.count("\n") > MAX_MODULE_LINES:
             long_modules.append(f"{path.relative_to(ROOT)}: {text.count(chr(10))} lines")
         for node in ast.walk(ast.parse(text)):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 n = node.end_lineno - node.lineno + 1
-                if n > MAX_FUNCTION_LINES:
+                if n > limit:
                     long_functions.append(f"{path.relative_to(ROOT)}:{node.lineno} "
                                           f"{node.name}: {n} lines")
     assert long_functions == []
     assert long_modules == []
 
 
+def _c_function_name(head: str):
+    """The match of the name before the parameter list closing ``head``, or None."""
+    head = head.rstrip()
+    if not head.endswith(")"):
+        return None
+    depth = 0
+    for j in range(len(head) - 1, -1, -1):  # back to the parameter list's "("
+        depth += {")": 1, "(": -1}.get(head[j], 0)
+        if depth == 0:
+            return re.search(r"(\w+)\s*$", head[:j])
+    return None
+
+
+def _c_functions(text: str):
+    """(name, first line, lines) of every function body at file scope of a C source."""
+    # comments, string and character literals blanked (their newlines kept), then the
+    # preprocessor lines with their continuations, which may hold braces of their own
+    token = re.compile(r"/\*.*?\*/|//[^\n]*|\"(?:\\.|[^\"\\\n])*\"|'(?:\\.|[^'\\\n])*'", re.S)
+    code = token.sub(lambda m: "\n" * m.group().count("\n") if m.group()[0] == "/" else '""',
+                     text)
+    code = re.sub(r"^[ \t]*#(?:[^\n]*\\\n)*[^\n]*", lambda m: "\n" * m.group().count("\n"),
+                  code, flags=re.M)
+    depth, head_start, body = 0, 0, None
+    for i, ch in enumerate(code):
+        if ch == "{":
+            if depth == 0:
+                body = (i, code[head_start:i])
+            depth += 1
+        elif ch == "}":
+            depth -= 1
+            if depth == 0 and body is not None:
+                name = _c_function_name(body[1])
+                if name is not None:  # a function, not a struct or an initialiser
+                    first = code.count("\n", 0, head_start + name.start()) + 1
+                    yield name.group(1), first, code.count("\n", 0, i) + 2 - first
+                head_start, body = i + 1, None
+        elif ch == ";" and depth == 0:
+            head_start = i + 1
+
+
+def test_the_c_functions_stay_small():
+    sources = ROOT / "fmu"
+    found = {path.name: list(_c_functions(path.read_text()))
+             for path in sorted(sources.glob("*.c")) if path.name in SHORT_FUNCTION_C}
+    assert set(found) == SHORT_FUNCTION_C
+    assert all(len(fns) >= 3 for fns in found.values())  # the scanner sees the functions
+    long_functions = [f"fmu/{name}:{line} {fn}: {n} lines" for name, fns in found.items()
+                      for fn, line, n in fns if n > MAX_SHORT_FUNCTION_LINES]
+    assert long_functions == []
+
+
 def test_the_project_stands_alone():
     """No comment or document points at an issue or at files outside the repository."""
-    import re
-
     pattern = re.compile(r"\.\./shared|shared/(notes|paper|data)|findings\.md|"
                          r"\bissues? #?\d+\b|\bissue \d", re.IGNORECASE)
     found = []

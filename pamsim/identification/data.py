@@ -107,6 +107,64 @@ def load_csv(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
     return cols["u"], cols["y"], check_sample_time(sample, f"{str(path)!r}, {what}")
 
 
+def _read_tdms(path: Path):
+    """The TDMS file, or DataError if it is not one or cannot be read."""
+    try:
+        with path.open("rb") as f:
+            lead = f.read(4)
+    except OSError as exc:
+        raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    if lead != TDMS_TAG:
+        raise DataError(f"{str(path)!r} is not a TDMS file: it starts with {lead!r}, a TDMS "
+                        f"file with {TDMS_TAG!r} (a CSV needs the name .csv)")
+    try:
+        return TdmsFile.read(str(path))
+    except (OSError, ValueError, KeyError, IndexError, EOFError) as exc:
+        raise DataError(f"cannot read {str(path)!r} as TDMS (damaged or truncated?): "
+                        f"{type(exc).__name__}: {exc}") from None
+
+
+def _tdms_group(tdms, path: Path, group: str | None):
+    """The group named ``group``, or the only one when ``group`` is None."""
+    groups = [g.name for g in tdms.groups()]
+    if not groups:
+        raise DataError(f"{str(path)!r} holds no data (no TDMS group): empty or truncated?")
+    if group is None:
+        if len(groups) != 1:
+            raise DataError(f"{str(path)!r} has {len(groups)} groups {groups}; choose one "
+                            f"with --group")
+        group = groups[0]
+    if group not in groups:
+        raise DataError(f"{str(path)!r} has no group {group!r}; it has {groups}")
+    return tdms[group]
+
+
+def _tdms_channel(grp, path: Path, name: str):
+    names = [c.name for c in grp.channels()]
+    if name not in names:
+        raise DataError(f"group {grp.name!r} of {str(path)!r} has no channel {name!r}; it "
+                        f"has {names}")
+    return grp[name]
+
+
+def _tdms_sample_time(grp, path: Path, u_ch, y_ch, t_channel: str | None,
+                      ts: float | None) -> float:
+    """``ts``; else the step of ``t_channel``; else the channels' ``wf_increment`` [s]."""
+    if ts is not None:
+        sample, what = float(ts), "--ts"
+    elif t_channel is not None:
+        sample = _ts_from_time(np.asarray(_tdms_channel(grp, path, t_channel)[:], dtype=float),
+                               f"channel {t_channel!r}")
+        what = f"channel {t_channel!r}"
+    else:
+        inc = u_ch.properties.get("wf_increment", y_ch.properties.get("wf_increment"))
+        if inc is None:
+            raise DataError(f"no sample time in {str(path)!r}: channels {u_ch.name!r} and "
+                            f"{y_ch.name!r} have no wf_increment; give --t-channel or --ts")
+        sample, what = float(inc), "wf_increment"
+    return check_sample_time(sample, f"{str(path)!r}, {what}")
+
+
 def load_tdms(path, *, group: str | None = None, u_channel: str = "u", y_channel: str = "y",
               t_channel: str | None = None, ts: float | None = None
               ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -119,56 +177,12 @@ def load_tdms(path, *, group: str | None = None, u_channel: str = "u", y_channel
     path = Path(path)
     _distinct(path, {"--u-channel": u_channel, "--y-channel": y_channel,
                      **({"--t-channel": t_channel} if t_channel is not None else {})})
-    try:
-        with path.open("rb") as f:
-            lead = f.read(4)
-    except OSError as exc:
-        raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    if lead != TDMS_TAG:
-        raise DataError(f"{str(path)!r} is not a TDMS file: it starts with {lead!r}, a TDMS "
-                        f"file with {TDMS_TAG!r} (a CSV needs the name .csv)")
-    try:
-        tdms = TdmsFile.read(str(path))
-    except (OSError, ValueError, KeyError, IndexError, EOFError) as exc:
-        raise DataError(f"cannot read {str(path)!r} as TDMS (damaged or truncated?): "
-                        f"{type(exc).__name__}: {exc}") from None
-    groups = [g.name for g in tdms.groups()]
-    if not groups:
-        raise DataError(f"{str(path)!r} holds no data (no TDMS group): empty or truncated?")
-    if group is None:
-        if len(groups) != 1:
-            raise DataError(f"{str(path)!r} has {len(groups)} groups {groups}; choose one "
-                            f"with --group")
-        group = groups[0]
-    if group not in groups:
-        raise DataError(f"{str(path)!r} has no group {group!r}; it has {groups}")
-    grp = tdms[group]
-    names = [c.name for c in grp.channels()]
-
-    def channel(name: str):
-        if name not in names:
-            raise DataError(f"group {group!r} of {str(path)!r} has no channel {name!r}; it "
-                            f"has {names}")
-        return grp[name]
-
-    u_ch, y_ch = channel(u_channel), channel(y_channel)
+    grp = _tdms_group(_read_tdms(path), path, group)
+    u_ch, y_ch = _tdms_channel(grp, path, u_channel), _tdms_channel(grp, path, y_channel)
     u = np.asarray(u_ch[:], dtype=float)
     y = np.asarray(y_ch[:], dtype=float)
     if u.size != y.size:
         raise DataError(f"{str(path)!r}: channel {u_channel!r} has {u.size} samples and "
                         f"{y_channel!r} {y.size}: a record has both at every sample "
                         f"(truncated file?)")
-    if ts is not None:
-        sample = float(ts)
-    elif t_channel is not None:
-        sample = _ts_from_time(np.asarray(channel(t_channel)[:], dtype=float),
-                               f"channel {t_channel!r}")
-    else:
-        inc = u_ch.properties.get("wf_increment", y_ch.properties.get("wf_increment"))
-        if inc is None:
-            raise DataError(f"no sample time in {str(path)!r}: channels {u_channel!r} and "
-                            f"{y_channel!r} have no wf_increment; give --t-channel or --ts")
-        sample = float(inc)
-    what = ("--ts" if ts is not None else f"channel {t_channel!r}" if t_channel is not None
-            else "wf_increment")
-    return u, y, check_sample_time(sample, f"{str(path)!r}, {what}")
+    return u, y, _tdms_sample_time(grp, path, u_ch, y_ch, t_channel, ts)

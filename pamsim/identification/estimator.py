@@ -225,6 +225,17 @@ def _sim_cost(theta: np.ndarray, d: int, u: np.ndarray, y: np.ndarray) -> float:
     return float(np.dot(r, r))
 
 
+def _same_sign_bounds(theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds holding b1 and b2 to the sign of the gain ``b1 + b2``; a start with
+    opposite signs keeps its gain, split evenly (``theta0`` is changed in place)."""
+    if theta0[2] * theta0[3] < 0:
+        theta0[2] = theta0[3] = 0.5 * (theta0[2] + theta0[3])
+    inf = np.inf
+    if theta0[2] + theta0[3] >= 0:
+        return np.array([-inf, -inf, 0.0, 0.0]), np.full(4, inf)
+    return np.full(4, -inf), np.array([inf, inf, 0.0, 0.0])
+
+
 def _refine(theta0: np.ndarray, d: int, u: np.ndarray, y: np.ndarray,
             same_sign_b: bool = True, tol: float = 1e-14, max_nfev: int = 400
             ) -> tuple[np.ndarray, float]:
@@ -269,13 +280,7 @@ def _refine(theta0: np.ndarray, d: int, u: np.ndarray, y: np.ndarray,
         return _centre(jac)
 
     if same_sign_b:
-        if theta0[2] * theta0[3] < 0:  # opposite signs: keep the gain, split it evenly
-            theta0[2] = theta0[3] = 0.5 * (theta0[2] + theta0[3])
-        inf = np.inf
-        if theta0[2] + theta0[3] >= 0:
-            bounds = (np.array([-inf, -inf, 0.0, 0.0]), np.full(4, inf))
-        else:
-            bounds = (np.full(4, -inf), np.array([inf, inf, 0.0, 0.0]))
+        bounds = _same_sign_bounds(theta0)
         res = least_squares(residual, theta0, jac=jacobian, method="trf", bounds=bounds,
                             x_scale="jac", ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev)
     else:
@@ -365,7 +370,19 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
     u, y = _check_data(u, y, ts, d_min, d_max)
     offset = _rest_offset(u, y)
     y0 = y - offset
+    finite = _linear_stage(u, y0, d_min, d_max, sm_iterations)
+    d_best = min(finite, key=lambda d: finite[d][1])
+    theta, cost = finite[d_best]
+    exact = cost <= (_EXACT_REL * np.ptp(y0)) ** 2 * y0.size
+    if refine and not exact:
+        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b)
+    return _fit(theta, d_best, ts, u, y, offset)
 
+
+def _linear_stage(u: np.ndarray, y0: np.ndarray, d_min: int, d_max: int,
+                  sm_iterations: int) -> dict[int, tuple[np.ndarray, float]]:
+    """The ARX (and Steiglitz-McBride) estimate and its cost for every dead time that
+    gives a stable model; DataError if none does."""
     finite: dict[int, tuple[np.ndarray, float]] = {}
     for d in range(d_min, d_max + 1):
         found = _arx(u, y0, d, sm_iterations)
@@ -374,21 +391,20 @@ def fit_sopdt(u, y, ts: float, *, d_min: int = 0, d_max: int = 60, refine: bool 
     if not finite:
         raise DataError(f"no stable ARX model for any dead time in [{d_min}, {d_max}] "
                         f"samples: the record does not look like eq. 4")
-    ranked = sorted(finite, key=lambda d: finite[d][1])
-    d_best = ranked[0]
-    theta, cost = finite[d_best]
+    return finite
 
-    exact = cost <= (_EXACT_REL * np.ptp(y0)) ** 2 * y0.size
-    if refine and not exact:
-        theta, cost, d_best = _search(u, y0, finite, d_min, d_max, same_sign_b)
 
+def _fit(theta: np.ndarray, d: int, ts: float, u: np.ndarray, y: np.ndarray,
+         offset: float) -> SOPDTFit:
+    """The fit of ``theta`` with dead time ``d``: its model, its simulation with the best
+    rest offset and its output-error figures."""
     try:
         model = SOPDTModel(a1=float(theta[0]), a2=float(theta[1]), b1=float(theta[2]),
-                           b2=float(theta[3]), d=d_best, ts=float(ts))
+                           b2=float(theta[3]), d=d, ts=float(ts))
     except ParameterError as exc:
         raise DataError(f"the identified model is not usable: {exc}") from None
-    y_free = _simulate(theta, d_best, u)
-    offset += float(np.mean(y0 - y_free))
+    y_free = _simulate(theta, d, u)
+    offset += float(np.mean(y - offset - y_free))
     y_sim = y_free + offset
     err = y - y_sim
     return SOPDTFit(model=model, fit_rmse_deg=float(np.sqrt(np.mean(err * err))),
