@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 from controllers import PAPER_MODEL
 
 from .. import paper_data
+from ..plotting import GRID, save, subplots
 from .runner import PARAMS, IdentificationReport
 from .signals import FIGURE2_EXPERIMENTS
 
@@ -85,18 +85,12 @@ def plot_fits(report: IdentificationReport, path, names: Sequence[str] | None = 
     ``names`` defaults to the experiments of Figure 2 that the report has (step
     0.4 MPa, sine 0.5 Hz, multisine), or all experiments if it has none of them.
     """
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-
     if names is None:
         have = [e.name for e in report.experiments]
         names = [n for n in FIGURE2_EXPERIMENTS if n in have] or have
     results = [report.result(n) for n in names]
-    fig, axes = plt.subplots(2, len(results), figsize=(4.5 * len(results), 5.0),
-                             sharex="col", squeeze=False,
-                             gridspec_kw={"height_ratios": [2, 1]})
+    fig, axes = subplots(2, len(results), figsize=(4.5 * len(results), 5.0), sharex="col",
+                         gridspec_kw={"height_ratios": [2, 1]})
     for col, r in enumerate(results):
         top, bottom = axes[0, col], axes[1, col]
         top.plot(r.t, r.y, color="tab:blue", lw=1.0, label="measured")
@@ -111,8 +105,6 @@ def plot_fits(report: IdentificationReport, path, names: Sequence[str] | None = 
             bottom.set_ylabel("error [deg]")
             top.legend(fontsize=8)
         for ax in (top, bottom):
-            ax.grid(True, alpha=0.3)
+            ax.grid(True, **GRID)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path)

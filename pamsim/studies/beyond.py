@@ -18,18 +18,9 @@ import numpy as np
 
 from ..laws import BASELINE_NAMES
 from ..metrics import LAST_CYCLES
+from ..plotting import GRID, LABELS, STYLE, figure_legend, margins, plain_log_axis, save, subplots
 from ..trajectories import SCENARIOS
-from .figures import (
-    LABELS,
-    STYLE,
-    figure_legend,
-    find,
-    margins,
-    plain_log_axis,
-    plot_traces,
-    plt,
-    save,
-)
+from .figures import find, plot_traces
 from .track import LOADS_KG
 
 __all__ = ["FIGURES", "LEARNING_TARGETS", "MEMORYLESS", "beyond_rows", "learning_targets",
@@ -153,9 +144,7 @@ def markdown(rows: Sequence[Mapping[str, Any]], figures: Mapping[str, str]) -> s
 def plot_curves(rows: Sequence[Mapping[str, Any]], path, warmup_cycles: int = 0) -> None:
     """RMSTE cycle by cycle, a panel per scenario and load: the learning laws, their
     memoryless laws and PI-Smith."""
-    pyplot = plt()
-    fig, axes = pyplot.subplots(len(LOADS_KG), len(SCENARIOS), figsize=(17, 6.4),
-                                squeeze=False, sharex=True)
+    fig, axes = subplots(len(LOADS_KG), len(SCENARIOS), figsize=(17, 6.4), sharex=True)
     for i, load in enumerate(LOADS_KG):
         for j, sid in enumerate(SCENARIOS):
             ax = axes[i, j]
@@ -173,7 +162,7 @@ def plot_curves(rows: Sequence[Mapping[str, Any]], path, warmup_cycles: int = 0)
             plain_log_axis(ax)
             ax.set_xticks(n)
             ax.set_title(f"{sid}, {'no load' if load == 0 else f'{load:g} kg'}", fontsize=9)
-            ax.grid(alpha=0.3, which="both")
+            ax.grid(which="both", **GRID)
             ax.tick_params(labelsize=7)
         axes[i, 0].set_ylabel("RMSTE of the cycle [deg]", fontsize=8)
     first = "cycle 1 starts at t = 0" if warmup_cycles == 0 else \

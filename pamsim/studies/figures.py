@@ -3,39 +3,21 @@
 Every trace starts at t = 0, the start of the run; a warm-up (when one was asked for)
 is shaded and named on the time axis, so the reader sees where scoring starts. Each
 law's tracking error has its own row of panels, and each figure has one legend,
-outside the data.
+outside the data. Style, resolution and saving are :mod:`pamsim.plotting`'s.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["STYLE", "LABELS", "plot_runs", "plot_traces", "plot_bars", "time_label", "plt",
-           "find", "figure_legend", "plain_log_axis", "margins", "save", "decimated",
+from ..plotting import GRID, LABELS, SHADE, STYLE, figure_legend, margins, plain_log_axis, save
+from ..plotting import subplots as _subplots
+
+__all__ = ["plot_runs", "plot_traces", "plot_bars", "time_label", "find", "decimated",
            "MAX_POINTS"]
-
-#: Line styles of the paper's Figures 4-5 and 7-8: reference black, DFISMC dashed
-#: blue, DSMC dash-dot red; the laws that are not the paper's in other colours.
-STYLE = {"ref": dict(color="k", lw=1.1), "dfismc": dict(color="tab:blue", ls="--", lw=1.1),
-         "dsmc": dict(color="tab:red", ls="-.", lw=1.1),
-         "pi-smith": dict(color="tab:green", ls=":", lw=1.3),
-         "memoryless": dict(color="0.65", lw=0.9)}
-#: How a law is named in a legend.
-LABELS = {"dfismc": "DFISMC", "dsmc": "DSMC", "pi-smith": "PI-Smith", "ref": "reference"}
-
-
-def plt():
-    """matplotlib.pyplot on the Agg backend."""
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as pyplot  # heavy: kept off the import path of pamsim
-
-    return pyplot
 
 
 def find(rows: Sequence[Mapping[str, Any]], sid: str, controller: str,
@@ -72,44 +54,7 @@ def _cols(rec) -> Mapping[str, np.ndarray]:
 
 def _shade(ax, warmup_s: float) -> None:
     if warmup_s > 0:
-        ax.axvspan(0.0, warmup_s, color="0.92", lw=0)
-
-
-def figure_legend(fig, axes, ncol: int = 6) -> None:
-    """One legend for the figure, under its title, from the labelled lines of ``axes``."""
-    seen: dict[str, Any] = {}
-    for ax in np.ravel(axes):
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            seen.setdefault(lab, h)
-    fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=ncol, fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, 0.965))
-
-
-def plain_log_axis(ax) -> None:
-    """A logarithmic y axis labelled with plain numbers (0.5, 1, 2, 5 ...)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: as plt()
-
-    ax.set_yscale("log")
-    fmt = FuncFormatter(lambda v, _: f"{v:g}")
-    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    ax.yaxis.set_major_formatter(fmt)
-    ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
-
-
-def margins(fig, left: float = 0.8, right: float = 0.15, bottom: float = 0.55,
-            top: float = 0.95, hspace: float = 0.3, wspace: float = 0.22) -> None:
-    """Fixed margins in inches (a tight layout costs seconds on a figure of many long
-    traces)."""
-    w, h = fig.get_size_inches()
-    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
-                        hspace=hspace, wspace=wspace)
-
-
-def save(fig, path, dpi: int = 100) -> None:
-    """Write the figure (its folder made if needed) and close it."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt().close(fig)
+        ax.axvspan(0.0, warmup_s, color=SHADE, lw=0)
 
 
 def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str], path,
@@ -120,13 +65,11 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
     per law, a column per scenario; ``runs[sid][law]`` holds the run's ``t_s``,
     ``ref_deg`` and ``y_deg``. ``behind[sid][law]``, if given, is a run drawn in grey
     behind that law's error (the memoryless law beside a learning one)."""
-    pyplot = plt()
     names = {**LABELS, **(names or {})}
     scenarios = list(scenarios)
     n = len(scenarios)
-    fig, axes = pyplot.subplots(1 + len(laws), n,
-                                figsize=(max(3.6 * n, 8.0), 1.7 * (2 + len(laws))),
-                                squeeze=False, sharex="col")
+    fig, axes = _subplots(1 + len(laws), n, figsize=(max(3.6 * n, 8.0), 1.7 * (2 + len(laws))),
+                          sharex="col")
     for j, sid in enumerate(scenarios):
         ref = _cols(runs[sid][laws[0]])
         axes[0, j].plot(ref["t_s"], ref["ref_deg"], label=names["ref"], **STYLE["ref"])
@@ -144,7 +87,7 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
                             zorder=2, **{**style, "ls": "-", "lw": 0.9})
         for ax in axes[:, j]:
             _shade(ax, warmup_s[sid])
-            ax.grid(alpha=0.3)
+            ax.grid(**GRID)
             ax.tick_params(labelsize=7)
         axes[-1, j].set_xlabel(time_label(warmup_s[sid]) if j == 0 else "time [s]", fontsize=7)
     axes[0, 0].set_ylabel("angle [deg]", fontsize=8)
@@ -182,10 +125,8 @@ def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str,
     ``row[prefix + metric]`` of that law's row (``prefix`` ``"paper_"`` for the paper's
     numbers; a group whose rows lack the metric is left out of that panel). One legend
     under the panels."""
-    pyplot = plt()
     scenarios = list(scenarios)
-    fig, axes = pyplot.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.2),
-                                squeeze=False)
+    fig, axes = _subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.2))
     x = np.arange(len(scenarios))
     for ax, (metric, ylabel) in zip(axes[0], metrics, strict=True):
         shown = [g for g in groups if g[3] + metric in find(g[1], scenarios[0], g[2], load_kg)]
@@ -199,13 +140,8 @@ def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str,
         ax.set_ylabel(ylabel)
         if log:
             plain_log_axis(ax)
-        ax.grid(axis="y", alpha=0.3)
-    seen: dict[str, Any] = {}
-    for ax in axes[0]:
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            seen.setdefault(lab, h)
+        ax.grid(axis="y", **GRID)
     fig.suptitle(title)
-    fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=4, fontsize=8,
-               frameon=False)
+    figure_legend(fig, axes[0], ncol=4, loc="lower center", anchor=None)
     margins(fig, left=0.75, bottom=1.25, top=0.5, wspace=0.2)
     save(fig, path)

@@ -27,6 +27,7 @@ from ..laws import FMU_PREFIX, make_controller
 from ..loop import RunRecord, run_loop
 from ..metrics import of_record
 from ..plant.capacity import check_load
+from ..plotting import GRID, SHADE, save, subplots
 from ..trajectories import scenario
 from ..units import DEG
 from .track import design_model
@@ -118,13 +119,9 @@ def _torques(case: str, rec: RunRecord, start_k: int) -> np.ndarray:
 
 def plot_impedance(study: dict[str, Any], path) -> Path:
     """Angle against the reference, the error and the torque of each case."""
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-
     records = study["records"]
-    fig, axes = plt.subplots(3, 1, figsize=(8.0, 7.5), sharex=True)
+    fig, grid = subplots(3, 1, figsize=(8.0, 7.5), sharex=True)
+    axes = grid[:, 0]
     first = records[CASES[0]]
     axes[0].plot(first["t_s"], first["ref_deg"], "k--", lw=1.0, label="reference")
     for case, rec in records.items():
@@ -134,16 +131,12 @@ def plot_impedance(study: dict[str, Any], path) -> Path:
         axes[2].plot(rec["t_s"], rec["tau_ext_nm"], lw=1.0, label=case)
     warm_s = first.meta["warmup_steps"] * first.ts
     for ax, label in zip(axes, ("angle [deg]", "error [deg]", "tau_ext [N m]"), strict=True):
-        ax.axvspan(0.0, warm_s, color="0.9", lw=0)
+        ax.axvspan(0.0, warm_s, color=SHADE, lw=0)
         ax.set_ylabel(label)
-        ax.grid(True, lw=0.3)
+        ax.grid(True, **GRID)
     axes[0].legend(fontsize=8, loc="upper right")
     axes[2].set_xlabel("time [s] (shaded: warm-up, not measured)")
     axes[0].set_title(f"DFISMC.fmu on PAMRig.fmu, {SCENARIO}, with an external torque")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 

@@ -14,8 +14,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..plotting import GRID, SHADE, STYLE, margins, save, subplots
 from ..trajectories import SCENARIOS
-from .figures import STYLE, decimated, find, margins, plot_bars, plt, save, time_label
+from .figures import decimated, find, plot_bars, time_label
 from .track import LOADS_KG
 
 __all__ = ["COLUMNS", "FIGURES", "markdown", "figures", "plot_errors"]
@@ -74,10 +75,9 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
     """Tracking error per scenario (columns) for each law and variant (rows); each row
     has its own scale, so the printed law's tens of degrees and the delay law's few
     are both read in full. ``cols[role][load][sid][law]`` holds the run's columns."""
-    pyplot = plt()
     n = len(SCENARIOS)
-    fig, axes = pyplot.subplots(len(_ERROR_ROWS), n, figsize=(3.4 * n, 1.75 * len(_ERROR_ROWS)),
-                                squeeze=False, sharex="col", sharey="row")
+    fig, axes = subplots(len(_ERROR_ROWS), n, figsize=(3.4 * n, 1.75 * len(_ERROR_ROWS)),
+                         sharex="col", sharey="row")
     for i, (label, role, law) in enumerate(_ERROR_ROWS):
         for j, sid in enumerate(SCENARIOS):
             c = decimated(cols[role][load][sid][law])
@@ -85,8 +85,8 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
             style = {**STYLE[law], "ls": "-", "lw": 0.8}
             ax.plot(c["t_s"], c["ref_deg"] - c["y_deg"], **style)
             if warm_s[sid] > 0:
-                ax.axvspan(0.0, warm_s[sid], color="0.92", lw=0)
-            ax.grid(alpha=0.3)
+                ax.axvspan(0.0, warm_s[sid], color=SHADE, lw=0)
+            ax.grid(**GRID)
             ax.tick_params(labelsize=7)
             if i == 0:
                 ax.set_title(sid, fontsize=9)
@@ -96,7 +96,7 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
                                fontsize=7)
     fig.suptitle(title)
     margins(fig, left=0.85, bottom=0.5, top=0.55, hspace=0.25, wspace=0.12)
-    save(fig, path, dpi=90)
+    save(fig, path)
 
 
 def figures(rows, cols, warm_s: Mapping[str, float], img: Path) -> None:

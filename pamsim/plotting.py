@@ -1,0 +1,96 @@
+"""How pamsim draws and saves a figure: matplotlib on Agg, one style, one resolution.
+
+Every PNG pamsim writes goes through :func:`save` (one dpi, the folder made, the
+figure closed); figures are made with :func:`subplots` (axes always a 2-D array) and
+draw the laws with :data:`STYLE` and :data:`LABELS`, so a law looks the same in every
+figure. Layouts with many long traces use :func:`margins` (fixed margins: a tight
+layout costs seconds there) and :func:`figure_legend` (one legend for the figure).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DPI", "GRID", "SHADE", "STYLE", "LABELS", "pyplot", "subplots", "save", "margins",
+           "figure_legend", "plain_log_axis"]
+
+#: Resolution of every figure [dots per inch].
+DPI = 100
+#: The grid of every panel.
+GRID = {"alpha": 0.3}
+#: Colour of a shaded span (a warm-up, left out of the scores).
+SHADE = "0.92"
+#: Line styles of the paper's Figures 4-5 and 7-8: reference black, DFISMC dashed
+#: blue, DSMC dash-dot red; the laws that are not the paper's in other colours.
+STYLE = {"ref": dict(color="k", lw=1.1), "dfismc": dict(color="tab:blue", ls="--", lw=1.1),
+         "dsmc": dict(color="tab:red", ls="-.", lw=1.1),
+         "pi-smith": dict(color="tab:green", ls=":", lw=1.3),
+         "memoryless": dict(color="0.65", lw=0.9)}
+#: How a law is named in a legend.
+LABELS = {"dfismc": "DFISMC", "dsmc": "DSMC", "pi-smith": "PI-Smith", "ref": "reference"}
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no window)."""
+    import matplotlib  # heavy: kept off the import path of pamsim
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
+
+    return plt
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs):
+    """A new figure of ``figsize`` [in] and its ``nrows x ncols`` axes as a 2-D array
+    (``kwargs`` as matplotlib's ``subplots``: ``sharex``, ``gridspec_kw``, ...)."""
+    return pyplot().subplots(nrows, ncols, figsize=figsize, squeeze=False, **kwargs)
+
+
+def save(fig, path) -> Path:
+    """Write ``fig`` to ``path`` at :data:`DPI` (its folder made if needed), close it and
+    return the path. The figure is closed even when writing fails."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=DPI)
+    finally:
+        pyplot().close(fig)
+    return path
+
+
+def margins(fig, left: float = 0.8, right: float = 0.15, bottom: float = 0.55,
+            top: float = 0.95, hspace: float = 0.3, wspace: float = 0.22) -> None:
+    """Fixed margins in inches (a tight layout costs seconds on a figure of many long
+    traces)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=hspace, wspace=wspace)
+
+
+def figure_legend(fig, axes, ncol: int = 6, loc: str = "upper center",
+                  anchor: tuple[float, float] | None = (0.5, 0.965)) -> None:
+    """One legend for the figure from the labelled artists of ``axes`` (each label once):
+    by default under the title; ``anchor=None`` places it by ``loc`` alone."""
+    seen: dict[str, Any] = {}
+    for ax in np.ravel(axes):
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lab, h)
+    where = {} if anchor is None else {"bbox_to_anchor": anchor}
+    fig.legend(list(seen.values()), list(seen), loc=loc, ncol=ncol, fontsize=8,
+               frameon=False, **where)
+
+
+def plain_log_axis(ax, which: str = "y") -> None:
+    """Logarithmic ``which`` axis (``"x"``, ``"y"`` or ``"both"``) labelled with plain
+    numbers (0.5, 1, 2, 5 ...)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: as pyplot()
+
+    for name in ("x", "y") if which == "both" else (which,):
+        getattr(ax, f"set_{name}scale")("log")
+        axis = getattr(ax, f"{name}axis")
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
