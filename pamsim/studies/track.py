@@ -173,18 +173,12 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     elif fields:
         spec = replace(spec, **fields)
     spec.check()
-    fmu_plant = spec.plant.startswith(FMU_PLANT_PREFIX)
     plant = _make_plant(spec)  # first: an FMU that is not the rig is refused at once
     traj = scenario(spec.scenario)
     try:
-        # the rig FMU is the MuJoCo plant: design on the same identification
-        model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
-        ctl = build_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
-                               period_s=traj.period_s, step_timeout_s=spec.step_timeout_s)
+        ctl = _make_controller(spec, traj)
     except BaseException:
-        close = getattr(plant, "close", None)
-        if close is not None:
-            close()
+        _close(plant)
         raise
     period = traj.steps(plant.ts, 1)
     n, warm = (spec.cycles + spec.warmup_cycles) * period, spec.warmup_cycles * period
@@ -192,12 +186,37 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
             "load_kg": spec.load_kg, "gains": spec.gains_name, "u_limits_mpa": _limits(ctl)}
     wall0 = time.perf_counter()
     try:
+        rec = _run(spec, ctl, plant, traj, n, warm, meta, on_step)
+    finally:
+        for obj in (ctl, plant):  # an FMU instance is freed even on error
+            _close(obj)
+    wall = time.perf_counter() - wall0
+    return TrackResult(track_document(spec, rec, wall), rec, plant)
+
+
+def _close(obj) -> None:
+    close = getattr(obj, "close", None)
+    if close is not None:
+        close()
+
+
+def _make_controller(spec: TrackSpec, traj):
+    # the rig FMU is the MuJoCo plant: design on the same identification
+    fmu_plant = spec.plant.startswith(FMU_PLANT_PREFIX)
+    model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
+    return build_controller(spec.controller, model, spec.gains, fmu_map=spec.fmu_map,
+                            period_s=traj.period_s, step_timeout_s=spec.step_timeout_s)
+
+
+def _run(spec: TrackSpec, ctl, plant, traj, n: int, warm: int, meta: dict, on_step):
+    """The run's record through the native or the Python loop; an error carries the
+    record up to where it stopped (and the plant, for a scene)."""
+    try:
         if _native(spec, ctl, plant, on_step):
-            rec = run_native(spec.controller, ctl, spec.gains, plant, traj, n,
-                             warmup_steps=warm, meta=meta)
-        else:
-            io = FMUPlantIO(plant) if fmu_plant else SimIO(plant)
-            rec = run_loop(ctl, io, traj, n, warmup_steps=warm, on_step=on_step, meta=meta)
+            return run_native(spec.controller, ctl, spec.gains, plant, traj, n,
+                              warmup_steps=warm, meta=meta)
+        io = FMUPlantIO(plant) if spec.plant.startswith(FMU_PLANT_PREFIX) else SimIO(plant)
+        return run_loop(ctl, io, traj, n, warmup_steps=warm, on_step=on_step, meta=meta)
     except NonFiniteOutput as exc:  # name the gains that were given
         given = ", ".join(f"{k}={v!r}" for k, v in spec.gains.items())
         err = NonFiniteOutput.__new__(NonFiniteOutput)
@@ -207,13 +226,6 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     except BaseException as exc:  # the partial record is on it: the plant too, for a scene
         attach_partial(exc, plant=plant)
         raise
-    finally:
-        for obj in (ctl, plant):  # an FMU instance is freed even on error
-            close = getattr(obj, "close", None)
-            if close is not None:
-                close()
-    wall = time.perf_counter() - wall0
-    return TrackResult(track_document(spec, rec, wall), rec, plant)
 
 
 def _make_plant(spec: TrackSpec):
