@@ -18,17 +18,34 @@ DEFAULT_LIMITS_MPA = (-0.7, 0.7)
 
 @dataclass(frozen=True)
 class StepInfo:
-    """Internals of the last :meth:`step`, for logging."""
+    """Internals of the last :meth:`step`, for logging.
 
-    e_k: float  #: error the surface is built on [deg]
-    S_k: float  #: sliding surface [deg]
-    p_hat_k: float  #: disturbance estimate [deg]
-    y_pred_k: float  #: regulated output (measured or predicted d ahead) [deg]
-    u_raw: float  #: control before the limits [MPa]
-    u_k: float  #: control applied [MPa]
+    Parameters
+    ----------
+    e_k : float
+        Error the surface is built on [deg].
+    S_k : float
+        Sliding surface [deg].
+    p_hat_k : float
+        Disturbance estimate [deg].
+    y_pred_k : float
+        Regulated output (measured, or predicted d ahead) [deg].
+    u_raw : float
+        Control before the limits [MPa].
+    u_k : float
+        Control applied [MPa].
+    """
+
+    e_k: float
+    S_k: float
+    p_hat_k: float
+    y_pred_k: float
+    u_raw: float
+    u_k: float
 
     @property
     def saturated(self) -> bool:
+        """The limits cut the control (``u_raw != u_k``)."""
         return self.u_raw != self.u_k
 
 
@@ -42,6 +59,9 @@ class Law:
     u_min, u_max : float
         Differential pressure limits [MPa], ``u_min < u_max``.
     """
+
+    #: What messages call the law: None, its class's name (the loop's optional member).
+    name: str | None = None
 
     def __init__(self, model: SOPDTModel, u_min: float, u_max: float) -> None:
         if not isinstance(model, SOPDTModel):
@@ -76,6 +96,9 @@ class Law:
 
     def step(self, y_deg: float, ref_ahead_deg: float) -> float:
         raise NotImplementedError
+
+    def close(self) -> None:
+        """Nothing to free (the loop closes every controller after a run)."""
 
     def run(self, y_meas, ref_ahead) -> list[float]:
         """Open-loop replay: step through paired sequences, return the inputs [MPa]."""

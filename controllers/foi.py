@@ -35,7 +35,20 @@ MAX_MEMORY_SAMPLES = 1_000_000
 
 
 def memory_samples(memory_s: float, ts: float) -> int:
-    """Number of samples ``N = ceil(memory_s / ts)`` kept by the short memory (A11)."""
+    """Number of samples ``N = ceil(memory_s / ts)`` kept by the short memory (A11).
+
+    Parameters
+    ----------
+    memory_s : float
+        Length of the short memory [s], at least one sample.
+    ts : float
+        Sample time [s].
+
+    Returns
+    -------
+    int
+        ``N``, at most :data:`MAX_MEMORY_SAMPLES`.
+    """
     ts = positive("ts", ts)
     memory_s = positive("memory_s", memory_s)
     ratio = memory_s / ts
@@ -56,6 +69,20 @@ def fractional_weights(alpha: float, ts: float, n: int) -> np.ndarray:
     """Weights ``w_i``, i = 0..n-1, newest sample first (A8, A13).
 
     ``sum(w[:k]) = (k ts)^alpha / Gamma(alpha + 1)`` for every k.
+
+    Parameters
+    ----------
+    alpha : float
+        Fractional order, in (0, 1].
+    ts : float
+        Sample time [s].
+    n : int
+        Number of weights (the memory's samples).
+
+    Returns
+    -------
+    numpy.ndarray
+        The ``n`` weights [s^alpha].
     """
     alpha = in_range("alpha", alpha, 0.0, 1.0, lo_open=True)
     ts = positive("ts", ts)
@@ -68,6 +95,22 @@ def direct_sum(e, alpha: float, ts: float, n: int) -> np.ndarray:
     """Short-memory fractional integral of a whole sequence by the direct sum (A7).
 
     Reference implementation, O(n) per sample; ``e[k]`` for ``k < 0`` is 0.
+
+    Parameters
+    ----------
+    e : array_like
+        The sequence, one value per sample.
+    alpha : float
+        Fractional order, in (0, 1].
+    ts : float
+        Sample time [s].
+    n : int
+        Samples of the short memory.
+
+    Returns
+    -------
+    numpy.ndarray
+        The integral at every sample, as long as ``e`` (``e``'s unit times s^alpha).
     """
     e = np.asarray(e, dtype=float)
     w = fractional_weights(alpha, ts, n)

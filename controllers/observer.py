@@ -44,6 +44,13 @@ class PaperObserver:
     ``p_{k-1} = y_k + a1 y_{k-1} + a2 y_{k-2} - b1 u_{k-1} - b2 u_{k-2}`` (eq. 17)
     and ``p_hat_k = 2 p_{k-1} - p_{k-2}`` (eq. 16). Eq. 17 drops the dead time: it
     is exact for a plant with d = 0 and wrong otherwise (docs/derivation.md).
+
+    Parameters
+    ----------
+    model : SOPDTModel
+        Design model (eq. 4); its dead time is ignored, as in eq. 17.
+    estimate : bool
+        False: no estimate (``p_hat`` stays 0, the law without the observer).
     """
 
     horizon = 0

@@ -63,6 +63,7 @@ REACH_REPETITIVE = 0.97
 #: The named laws: "delay" (docs/derivation.md, section 4), "paper" (as printed) and
 #: "repetitive" (the default, section 5). The order is fmu/pamctl.h's enum.
 VARIANTS = ("delay", "paper", "repetitive")
+#: The variant a law is built with when none is named (docs/derivation.md, section 5).
 DEFAULT_VARIANT = "repetitive"
 #: Reaching factor and offset pole per variant when the constructor is given None.
 _REACH = {"delay": DEFAULT_REACH, "paper": 0.0, "repetitive": REACH_REPETITIVE}
@@ -206,6 +207,15 @@ class DFISMC(_SlidingMode):
         False (delay and paper variants): no disturbance estimate; the delay variant
         regulates the Smith prediction ``ym_k + (y_k - ym_{k-d})``.
 
+    Attributes
+    ----------
+    preview : int
+        Samples ahead the reference is needed: ``d + 1``, 1 in the paper's variant.
+    ts : float
+        Sample time of the design model [s].
+    last : StepInfo or None
+        The internals of the last :meth:`step` (None before the first).
+
     Examples
     --------
     >>> from controllers import DFISMC, PAPER_MODEL
@@ -265,6 +275,41 @@ class DSMC(_SlidingMode):
     ``DSMC(variant="delay", disturbance_observer=False)`` is the conventional DSMC of
     the paper's comparison: the same surface and switching term on the Smith
     prediction, with no disturbance estimate (docs/derivation.md, section 6).
+
+    Parameters
+    ----------
+    model : SOPDTModel
+        Design model (eq. 4).
+    lam : float
+        Surface slope ``lambda = c ts`` > -1 (Table 3: 0.1).
+    k_sw : float
+        Switching gain ``K_sw`` >= 0 [deg] (Table 3: 1.5e-3).
+    u_min, u_max : float
+        Differential pressure limits [MPa].
+    variant : {"repetitive", "delay", "paper"}
+        As :class:`DFISMC`.
+    reach : float, optional
+        ``rho`` in [0, 1); default as :class:`DFISMC`.
+    beta : float, optional
+        Low-pass pole(s) of the disturbance offset, as :class:`DFISMC`.
+    predictor : {"gain", "hold"}
+        How the disturbance is carried across the dead time (delay, repetitive).
+    period_s : float, optional
+        Period of the reference [s] (repetitive variant): switches the disturbance
+        memory on.
+    learn : float
+        Learning gain of the memory per cycle, in [0, 1] (repetitive variant).
+    disturbance_observer : bool
+        False (delay and paper variants): no disturbance estimate.
+
+    Attributes
+    ----------
+    preview : int
+        Samples ahead the reference is needed: ``d + 1``, 1 in the paper's variant.
+    ts : float
+        Sample time of the design model [s].
+    last : StepInfo or None
+        The internals of the last :meth:`step` (None before the first).
 
     Examples
     --------

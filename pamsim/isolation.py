@@ -25,6 +25,7 @@ from controllers import StepInfo
 
 from .laws import is_builtin, make_controller
 from .plugins import ControllerError
+from .protocols import Controller, as_controller
 from .signals import Terminated
 from .workers import Child, portable
 
@@ -43,7 +44,7 @@ def _attributes(ctl) -> dict[str, Any]:
     """What the parent needs of the controller besides its steps."""
     out = {"preview": int(ctl.preview), "ts": float(ctl.ts), "repr": repr(ctl)[:200]}
     for name in ("u_min", "u_max"):
-        value = getattr(ctl, name, None)
+        value = getattr(ctl, name)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             out[name] = float(value)
     return out
@@ -57,7 +58,7 @@ def _portable_class(cls) -> bool:
 
 
 def _info(ctl):
-    last = getattr(ctl, "last", None)
+    last = ctl.last
     if last is None:
         return None
     return float(last.e_k), float(last.S_k), float(last.p_hat_k)
@@ -68,7 +69,7 @@ def _serve(conn, spec: str, model, params: Mapping, options: Mapping) -> None:
     try:
         with warnings.catch_warnings(record=True) as said:  # said again by the parent
             warnings.simplefilter("always")
-            ctl = make_controller(spec, model, dict(params), **options)
+            ctl = as_controller(make_controller(spec, model, dict(params), **options))
     except Terminated:
         raise
     except BaseException as exc:  # noqa: BLE001 - the parent raises it
@@ -97,12 +98,10 @@ def _serve(conn, spec: str, model, params: Mapping, options: Mapping) -> None:
             except BaseException as exc:  # noqa: BLE001 - the parent raises it
                 conn.send(("raised", portable(exc)))
     finally:
-        close = getattr(ctl, "close", None)
-        if callable(close):
-            close()
+        ctl.close()
 
 
-class IsolatedController:
+class IsolatedController(Controller):
     """``make_controller(spec, model, params, **options)``, built and stepped in a child
     process; the loop's controller protocol (``preview``, ``ts``, ``step``, ``reset``,
     ``last``, ``close``, and ``u_min``, ``u_max`` when the controller has them).

@@ -22,6 +22,6 @@ def json_safe(x: Any) -> Any:
     return x
 
 
-def dumps(doc: Any, **kwargs) -> str:
+def dumps(doc: Any) -> str:
     """One strict JSON document (``allow_nan=False``)."""
-    return json.dumps(json_safe(doc), allow_nan=False, **kwargs)
+    return json.dumps(json_safe(doc), allow_nan=False)

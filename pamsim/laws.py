@@ -159,7 +159,8 @@ def make_controller(spec: str, model: SOPDTModel, params: dict | None = None, *,
         ConfigError naming them), of the Python class or factory (``--gain``), or the
         parameters of a mapped FMU (``--fmu-param``).
     p0_mpa : float, optional
-        Nominal pressure for one of pamsim's FMUs' P_A, P_P outputs (the others have none).
+        Nominal pressure [MPa] for one of pamsim's FMUs' P_A, P_P outputs (the others
+        have none).
     fmu_map : FMUMap or str, optional
         ``fmu:PATH`` is any co-simulation FMU with its variables mapped (``--fmu-map``);
         without a map it is one of pamsim's own FMUs.
@@ -171,6 +172,12 @@ def make_controller(spec: str, model: SOPDTModel, params: dict | None = None, *,
     valve_max_mpa : float
         The valves' upper pressure [MPa]: a built-in law's or pamsim FMU's ``u_min`` or
         ``u_max`` beyond it is refused (the valves cannot give it).
+
+    Returns
+    -------
+    Controller
+        An object with ``preview``, ``ts``, ``step(y_deg, ref_ahead_deg)`` and
+        ``reset()`` (:class:`pamsim.loop.Controller`).
     """
     params = dict(params or {})
     check_controller_name(spec)

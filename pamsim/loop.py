@@ -5,7 +5,8 @@ measured angle, write the two muscle pressures (which also advances time by one
 control period: the physics steps, or the DAQ waits for its next sample clock),
 close. :class:`SimIO` gives a plant that protocol; the DAQ adapter in
 ``pamsim.rig`` is the other implementation. :func:`run_loop` drives any
-controller with ``preview``, ``step(y, ref_ahead)`` and ``last`` through it.
+:class:`Controller` (``preview``, ``ts``, ``step(y, ref_ahead)``, ``reset``, and the
+optional ``last``) through it; both protocols are declared in :mod:`pamsim.protocols`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +23,7 @@ from .checks import check_run_length
 from .errors import ConfigError, PamsimError, shown
 from .outputs import replacing
 from .pressure import P0_MPA, P_MAX_MPA, split
+from .protocols import ActuatorIO, Controller, as_actuator, as_controller
 from .trajectories import Trajectory
 
 __all__ = ["ActuatorIO", "Controller", "SimIO", "RunRecord", "run_loop", "CORE_COLUMNS",
@@ -36,43 +38,26 @@ class NonFiniteOutput(PamsimError, RuntimeError):
     """A controller returned something other than a finite differential pressure."""
 
     def __init__(self, controller, k: int, ts: float, y: float, ref: float, u) -> None:
-        name = getattr(controller, "name", None) or type(controller).__name__
+        name = controller.name or type(controller).__name__
         super().__init__(f"the controller {name} returned u = {shown(u)} MPa at period {k} "
                          f"(t = {k * ts:.6g} s, y = {y:.6g} deg, reference {ref:.6g} deg), "
                          f"not a finite differential pressure: its arithmetic overflowed "
                          f"(a gain near the float range, 1.8e308, does this)")
 
 
-@runtime_checkable
-class ActuatorIO(Protocol):
-    """What the loop needs from an actuator, simulated or real."""
-
-    ts: float
-
-    def read(self) -> float:
-        """Measured joint angle now [deg]."""
-
-    def write(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
-        """Command both muscle pressures and advance one control period."""
-
-    def close(self) -> None:
-        """Leave the actuator in its safe state."""
-
-
-class Controller(Protocol):
-    preview: int
-    ts: float
-
-    def step(self, y_deg: float, ref_ahead_deg: float) -> float: ...
-
-    def reset(self) -> None: ...
-
-
-class SimIO:
+class SimIO(ActuatorIO):
     """:class:`ActuatorIO` over a plant with ``reset``, ``measure``/``step_pressures``.
 
     ``extra()`` returns the plant's ``state`` (true angle, pressures, forces...) for
     logging; the rig has only what its sensors give.
+
+    Parameters
+    ----------
+    plant : Plant, LinearPlant or FMUPlant
+        The plant (``ts``, ``reset(theta0_deg)``, ``step_pressures(p_a, p_p)``,
+        ``state``; ``p0_mpa`` and ``p_max_mpa`` if it has them).
+    theta0_deg : float
+        The angle the plant is reset to [deg].
     """
 
     def __init__(self, plant, theta0_deg: float = 0.0) -> None:
@@ -97,7 +82,15 @@ class SimIO:
 
 @dataclass
 class RunRecord:
-    """One closed-loop run: a column per signal, one row per control period."""
+    """One closed-loop run: a column per signal, one row per control period.
+
+    Parameters
+    ----------
+    columns : dict of str to numpy.ndarray
+        The signals, units in their names' suffixes (:data:`CORE_COLUMNS` first).
+    meta : dict
+        What the run was (``ts`` [s], ``preview``, ``n_steps``, the scenario...).
+    """
 
     columns: dict[str, np.ndarray]
     meta: dict[str, Any] = field(default_factory=dict)
@@ -110,6 +103,7 @@ class RunRecord:
 
     @property
     def ts(self) -> float:
+        """The control period [s]."""
         return float(self.meta["ts"])
 
     def to_csv(self, path) -> None:
@@ -165,11 +159,9 @@ def _check_run(controller, io, n_steps: int, warmup_steps: int, p0_mpa, p_max_mp
         raise ConfigError(f"n_steps must be >= 1, got {n_steps!r}")
     if not 0 <= warmup_steps < n_steps:
         raise ConfigError(f"warmup_steps must be in [0, n_steps={n_steps}), got {warmup_steps!r}")
-    if p0_mpa is None:
-        p0_mpa = getattr(io, "p0_mpa", P0_MPA)
-    if p_max_mpa is None:
-        p_max_mpa = getattr(io, "p_max_mpa", P_MAX_MPA)
-    write_u = getattr(io, "write_differential", None)
+    p0_mpa = io.p0_mpa if p0_mpa is None else p0_mpa
+    p_max_mpa = io.p_max_mpa if p_max_mpa is None else p_max_mpa
+    write_u = io.write_differential
     if write_u is not None and (p0_mpa, p_max_mpa) != (io.p0_mpa, io.p_max_mpa):
         raise ConfigError(f"this actuator splits eq. 3 itself with P0 = {io.p0_mpa!r} MPa and "
                           f"range {io.p_max_mpa!r} MPa; the loop's are {p0_mpa!r}, "
@@ -189,17 +181,45 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
     k+1. Row k of the record holds ``y_k``, ``r_k`` and ``u_k``; ``e = r_k - y_k`` is
     the tracking error the metrics use.
 
-    ``p0_mpa`` and ``p_max_mpa`` default to the actuator's own (``io.p0_mpa``,
-    ``io.p_max_mpa``), else Table 1's P0 and the valve's range. The first
-    ``warmup_steps`` rows are recorded but marked in ``meta`` so that the metrics
-    leave them out (:func:`pamsim.metrics.of_record`).
+    An exception from ``on_step`` or from the controller ends the run, ``io.close()``
+    is always called, and the periods finished before it stay on the exception
+    (:func:`partial_record`). An actuator that splits eq. 3 itself (the rig FMU's
+    ``write_differential``) gets ``u_k`` instead, with its own P0 and range.
 
-    ``on_step(k, row)`` is called after each period (the rig's logger and safety
-    checks hook in there); an exception from it or from the controller ends the
-    run, ``io.close()`` is always called, and the periods finished before it stay on
-    the exception (:func:`partial_record`). An actuator that splits eq. 3 itself (the
-    rig FMU's ``write_differential``) gets ``u_k`` instead, with its own P0 and range.
+    Parameters
+    ----------
+    controller : Controller
+        ``preview``, ``ts`` and ``step(y_deg, ref_ahead_deg)``; its ``last``
+        (:class:`controllers.StepInfo`) fills the e, S and p_hat columns.
+    io : ActuatorIO
+        The actuator, simulated or real; its ``ts`` must equal the controller's.
+    reference : Trajectory
+        The reference, sampled at ``io.ts``.
+    n_steps : int
+        Control periods to run.
+    p0_mpa : float, optional
+        Nominal pressure of eq. 3 [MPa] (default the actuator's own, else Table 1's).
+    p_max_mpa : float, optional
+        The valves' upper pressure [MPa] (default the actuator's own, else the valve's
+        range).
+    warmup_steps : int
+        The first rows, recorded but marked in ``meta`` so that the metrics leave
+        them out (:func:`pamsim.metrics.of_record`).
+    meta : dict, optional
+        Added to the record's ``meta``.
+    on_step : callable, optional
+        ``on_step(k, row)`` after each period (the rig's logger and safety checks hook
+        in there).
+    record_extra : bool
+        Record the actuator's ``extra()`` columns too.
+
+    Returns
+    -------
+    RunRecord
+        One row per period, ``meta`` with ``ts``, ``preview``, ``n_steps``, ``sim_s``
+        and ``wall_s``.
     """
+    controller, io = as_controller(controller), as_actuator(io)
     p0_mpa, p_max_mpa, write_u = _check_run(controller, io, n_steps, warmup_steps, p0_mpa,
                                             p_max_mpa)
     ts = io.ts
@@ -207,15 +227,30 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
     check_run_length(n_steps + preview, ts, f"{n_steps} periods and a preview of {preview}")
     ref = reference.samples(ts, n_steps, preview)
     cols = {name: np.zeros(n_steps) for name in CORE_COLUMNS}
-    extra_cols: dict[str, np.ndarray] = {}
-    extra_fn = getattr(io, "extra", None) if record_extra else None
+    extra_cols: dict[str, np.ndarray] | None = {} if record_extra else None
+    run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
+                "reference": reference.name, **(meta or {})}
+    head = {"ts": ts, "preview": preview, "n_steps": n_steps}
     wall0 = time.perf_counter()
+    try:
+        _periods(controller, io, ref, cols, extra_cols, (p0_mpa, p_max_mpa, write_u),
+                 on_step, {**head, **run_meta})
+    finally:
+        io.close()
+    info = {**head, "sim_s": n_steps * ts, "wall_s": time.perf_counter() - wall0, **run_meta}
+    return RunRecord(_merged(cols, extra_cols or {}), info)
+
+
+def _periods(controller, io, ref, cols, extra_cols, eq3, on_step, meta) -> None:
+    """Every period of the run into ``cols`` (and ``extra_cols``, unless None); an
+    exception ends it with the periods before it kept on the exception, partial."""
+    p0_mpa, p_max_mpa, write_u = eq3
+    ts, preview, n_steps = meta["ts"], meta["preview"], meta["n_steps"]
     t_col, ref_col, y_col, u_col = cols["t_s"], cols["ref_deg"], cols["y_deg"], cols["u_mpa"]
     pa_col, pp_col = cols["p_a_cmd_mpa"], cols["p_p_cmd_mpa"]
     e_col, s_col, ph_col = cols["e_k_deg"], cols["s_k_deg"], cols["p_hat_deg"]
     read, write, step = io.read, io.write, controller.step
-    run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
-                "reference": reference.name, **(meta or {})}
+    extra_fn = io.extra if extra_cols is not None else None
     k = 0
     try:
         for k in range(n_steps):
@@ -225,7 +260,7 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
                 p_a, p_p = split(u, p0_mpa, p_max_mpa)
             except ConfigError:  # u is not a finite number: say whose and when
                 raise NonFiniteOutput(controller, k, ts, y, ref[k + preview], u) from None
-            info = getattr(controller, "last", None)
+            info = controller.last
             t_col[k] = k * ts
             ref_col[k] = ref[k]
             y_col[k] = y
@@ -245,15 +280,9 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
             if on_step is not None:
                 on_step(k, {name: float(cols[name][k]) for name in CORE_COLUMNS})
     except BaseException as exc:  # the periods before it are kept, marked partial
-        info = {"ts": ts, "preview": preview, "n_steps": n_steps, **run_meta}
-        whole = RunRecord(_merged(cols, extra_cols), info)
+        whole = RunRecord(_merged(cols, extra_cols or {}), meta)
         attach_partial(exc, whole.head(k, _describe(exc)))
         raise
-    finally:
-        io.close()
-    info = {"ts": ts, "preview": preview, "n_steps": n_steps, "sim_s": n_steps * ts,
-            "wall_s": time.perf_counter() - wall0, **run_meta}
-    return RunRecord(_merged(cols, extra_cols), info)
 
 
 def _record_extra(extra_cols: dict, values: dict, k: int, n_steps: int) -> None:

@@ -43,10 +43,13 @@ def pyplot():
     return plt
 
 
-def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs):
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float],
+             sharex: bool | str = False, sharey: bool | str = False,
+             height_ratios: list[float] | None = None):
     """A new figure of ``figsize`` [in] and its ``nrows x ncols`` axes as a 2-D array
-    (``kwargs`` as matplotlib's ``subplots``: ``sharex``, ``gridspec_kw``, ...)."""
-    return pyplot().subplots(nrows, ncols, figsize=figsize, squeeze=False, **kwargs)
+    (``sharex``, ``sharey`` and ``height_ratios`` as matplotlib's ``subplots``)."""
+    return pyplot().subplots(nrows, ncols, figsize=figsize, squeeze=False, sharex=sharex,
+                             sharey=sharey, height_ratios=height_ratios)
 
 
 def save(fig, path) -> Path:

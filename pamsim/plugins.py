@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, PamsimError, shown
+from .protocols import Controller
 
 __all__ = ["PYTHON_PREFIX", "ControllerError", "CheckedController", "load_python_controller",
            "check_protocol", "parse_assignments", "parse_value"]
@@ -169,7 +170,7 @@ def check_protocol(obj, where: str, ts: float) -> int:
     return int(preview)
 
 
-class CheckedController:
+class CheckedController(Controller):
     """A controller from outside pamsim behind the loop's protocol, its outputs checked.
 
     ``ts`` is the design model's; ``last`` is the wrapped controller's when it is a
@@ -189,6 +190,16 @@ class CheckedController:
         if name == "controller":  # not set yet: no recursion while unpickling
             raise AttributeError(name)
         return getattr(self.controller, name)
+
+    @property
+    def u_min(self) -> float | None:
+        """The wrapped controller's lower limit [MPa], None if it has none."""
+        return _guarded(self.name, "reading u_min", getattr, self.controller, "u_min", None)
+
+    @property
+    def u_max(self) -> float | None:
+        """The wrapped controller's upper limit [MPa], None if it has none."""
+        return _guarded(self.name, "reading u_max", getattr, self.controller, "u_max", None)
 
     @property
     def last(self):

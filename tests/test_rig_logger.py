@@ -46,7 +46,7 @@ def test_header_first_then_flush_by_time(tmp_path):
     assert text.count("\n") == 3 and text.endswith("\n")
     for row in it:
         log.append(row)
-    log.close(status="completed")
+    log.close({"status": "completed"})
     rec = load_log(path)
     assert isinstance(rec, RunRecord) and len(rec) == 10
     assert rec.ts == pytest.approx(0.005)

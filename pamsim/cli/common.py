@@ -10,6 +10,7 @@ from typing import Any
 
 from ..checks import output_dir, output_file
 from ..errors import ConfigError
+from ..identification.data import RECORD_OPTIONS, option_default
 from ..jsonio import dumps
 from ..laws import CONTROLLER_FORMS, GAIN_SETS, LAW_NAMES, controller_options
 from ..plant.params_file import load_params
@@ -18,7 +19,7 @@ from ..recording.files import RerunOptions, check_recording_enabled
 __all__ = ["add_rerun_args", "rerun_options", "check_rerun", "need_display",
            "add_controller_arg", "add_gains_arg", "add_controller_options", "controller_choice",
            "add_plant_params_arg", "plant_params", "print_json", "given_flags", "listed",
-           "Once"]
+           "Once", "add_record_options", "record_columns", "options_of"]
 
 
 def add_rerun_args(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
@@ -145,3 +146,29 @@ def plant_params(args: argparse.Namespace):
 def print_json(doc: Any) -> None:
     """Exactly one strict JSON document on stdout."""
     sys.stdout.write(dumps(doc) + "\n")
+
+
+def options_of(suffix) -> tuple[str, ...]:
+    """The record options (argparse destinations) of one format, ``None`` for both."""
+    return tuple(k for k, (kind, _) in RECORD_OPTIONS.items() if kind == suffix)
+
+
+def add_record_options(groups: dict, note: str = "") -> None:
+    """``--t-col`` ... ``--ts`` of :data:`~pamsim.identification.data.RECORD_OPTIONS`, in
+    ``groups[".csv"]``, ``groups[".tdms"]`` and ``groups[None]`` (parsers or argument
+    groups); ``note`` ends each help text."""
+    for name, (kind, what) in RECORD_OPTIONS.items():
+        flag = "--" + name.replace("_", "-")
+        default = option_default(name)
+        said = f" (default {default})" if default is not None else ""
+        if name == "ts":
+            groups[kind].add_argument(flag, type=float, default=None, metavar="S",
+                                      help=f"{what}{note}")
+        else:
+            groups[kind].add_argument(flag, default=None, help=f"{what}{said}{note}")
+
+
+def record_columns(args: argparse.Namespace) -> dict:
+    """The record options given on the command line, as keywords of the readers."""
+    return {k: getattr(args, k) for k in RECORD_OPTIONS if getattr(args, k) is not None}
+

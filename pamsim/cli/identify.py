@@ -36,7 +36,16 @@ from ..identification.runner import identify, identify_data
 from ..identification.signals import paper_experiments
 from ..plant.factory import DEFAULT_SEED, PLANT_KINDS
 from ..progress import bar
-from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
+from .common import (
+    add_plant_params_arg,
+    add_record_options,
+    given_flags,
+    listed,
+    options_of,
+    plant_params,
+    print_json,
+    record_columns,
+)
 
 __all__ = ["register", "run"]
 
@@ -50,9 +59,9 @@ def _line(result) -> str:
 
 #: Options of one source only: the plant's experiments, or a recorded file.
 _PLANT_ONLY = ("load", "plant_params", "seed", "noise_deg", "workers")
-_CSV_ONLY = ("t_col", "u_col", "y_col")
-_TDMS_ONLY = ("group", "u_channel", "y_channel", "t_channel")
-_DATA_ONLY = (*_CSV_ONLY, *_TDMS_ONLY, "ts")
+_CSV_ONLY = options_of(".csv")
+_TDMS_ONLY = options_of(".tdms")
+_DATA_ONLY = (*_CSV_ONLY, *_TDMS_ONLY, *options_of(None))
 
 
 def _check_flags(args: argparse.Namespace) -> None:
@@ -86,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     params = plant_params(args)
     start = time.perf_counter()
     if args.data is not None:
-        columns = {k: getattr(args, k) for k in _DATA_ONLY if getattr(args, k) is not None}
+        columns = record_columns(args)
         input_file(args.data, "--data")
         with bar(None, "identify: fitting", unit="step", delay=2.0) as pbar:  # long records
             report = identify_data(args.data, d_min=args.d_min, d_max=args.d_max,
@@ -144,17 +153,9 @@ def register(sub) -> None:
                    help="smallest dead time searched [samples]")
     p.add_argument("--d-max", type=int, default=60, metavar="N",
                    help="largest dead time searched [samples]")
-    csv_ = p.add_argument_group("CSV columns (--data FILE.csv)")
-    csv_.add_argument("--t-col", default=None, help="time column [s] (default t)")
-    csv_.add_argument("--u-col", default=None, help="input column [MPa] (default u)")
-    csv_.add_argument("--y-col", default=None, help="angle column [deg] (default y)")
-    tdms = p.add_argument_group("TDMS channels (--data FILE.tdms)")
-    tdms.add_argument("--group", help="group name (needed if the file has several)")
-    tdms.add_argument("--u-channel", default=None, help="input channel [MPa] (default u)")
-    tdms.add_argument("--y-channel", default=None, help="angle channel [deg] (default y)")
-    tdms.add_argument("--t-channel", help="time channel [s] (default: wf_increment)")
-    p.add_argument("--ts", type=float, metavar="S",
-                   help="sample time of --data [s], overriding the time column or channel")
+    add_record_options({".csv": p.add_argument_group("CSV columns (--data FILE.csv)"),
+                        ".tdms": p.add_argument_group("TDMS channels (--data FILE.tdms)"),
+                        None: p})
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true",
                      help="print exactly one JSON document on stdout")

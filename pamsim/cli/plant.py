@@ -10,6 +10,7 @@ from pathlib import Path
 from ..checks import check_workers, finite_float, input_file, output_file
 from ..docblocks import replace_block
 from ..errors import ConfigError
+from ..identification.data import RECORD_OPTIONS
 from ..identification.estimator import fit_sopdt
 from ..plant.calibration import (
     CAL_START,
@@ -29,7 +30,15 @@ from ..plant.params import PlantParams
 from ..plant.params_file import save_params
 from ..plant.record_fit import check_records, fit_records, load_record, simulate
 from ..progress import bar
-from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
+from .common import (
+    add_plant_params_arg,
+    add_record_options,
+    given_flags,
+    listed,
+    plant_params,
+    print_json,
+    record_columns,
+)
 
 __all__ = ["register", "run_fit"]
 
@@ -69,9 +78,7 @@ def _model_figures(u_or_record, y, ts) -> dict:
 
 def _fit_data(args, base: PlantParams | None) -> int:
     """``--data``: the plant fitted to recorded experiments."""
-    columns = {k: getattr(args, k) for k in ("t_col", "u_col", "y_col", "group", "u_channel",
-                                             "y_channel", "t_channel", "ts")
-               if getattr(args, k) is not None}
+    columns = record_columns(args)
     records = [load_record(path, load_kg=args.load or 0.0, **columns) for path in args.data]
     check_records(records, ts=records[0].ts)
     print(f"pamsim plant fit: {len(records)} record(s), {sum(r.n for r in records)} samples",
@@ -105,8 +112,7 @@ def _fit_data(args, base: PlantParams | None) -> int:
     return 0
 
 
-_DATA_ONLY = ("load", "workers", "t_col", "u_col", "y_col", "group", "u_channel", "y_channel",
-              "t_channel", "ts")
+_DATA_ONLY = ("load", "workers", *RECORD_OPTIONS)
 
 
 def _check_flags(args: argparse.Namespace) -> None:
@@ -190,14 +196,8 @@ def register(sub) -> None:
                       help="the load the records were made with [kg] (default 0)")
     data.add_argument("--workers", type=int, default=None, metavar="N",
                       help=f"processes for the fit's Jacobian (default {DEFAULT_WORKERS})")
-    for flag, what in (("--t-col", "time column"), ("--u-col", "input column [MPa]"),
-                       ("--y-col", "angle column [deg]"), ("--group", "TDMS group"),
-                       ("--u-channel", "TDMS input channel"),
-                       ("--y-channel", "TDMS angle channel"),
-                       ("--t-channel", "TDMS time channel")):
-        data.add_argument(flag, default=None, help=f"{what} (as for pamsim identify)")
-    data.add_argument("--ts", type=float, default=None, metavar="S",
-                      help="sample time of the records [s], overriding their time column")
+    add_record_options(dict.fromkeys((".csv", ".tdms", None), data),
+                       note="; as for pamsim identify")
     out = f.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print one JSON document")
     out.add_argument("--markdown", action="store_true", help="print the table as Markdown")

@@ -200,9 +200,7 @@ def run(args: argparse.Namespace) -> int:
                                  f"'{cfg.safety.safe_state}'") from None
             raise
     finally:
-        close = getattr(controller, "close", None)
-        if close is not None:
-            close()
+        controller.close()
     return _report(args, cfg, base, record, safety, stop, log_path)
 
 

@@ -21,6 +21,7 @@ from controllers import (
 )
 
 from ..errors import ConfigError, PamsimError
+from ..protocols import Controller
 from .archive import read_description
 from .description import variable_table
 
@@ -180,7 +181,7 @@ def fmi_call(messages: list[str], label: str, what: str, fn, *args, error=None):
         raise (error or FMUError)(f"{label}: {what}: {text}") from exc
 
 
-class FMUInstance:
+class FMUInstance(Controller):
     """The life cycle shared by the controller wrappers: reset, close, ``with``.
 
     A subclass sets ``_fmu`` (fmpy's slave, None once closed), ``_finalizer`` (deletes

@@ -53,7 +53,16 @@ class FMURemark(UserWarning):
 class FMUMap:
     """Which of an FMU's variables are the measured angle, the reference and the output.
 
-    ``preview`` is how many samples ahead the reference is given (``--preview``).
+    Parameters
+    ----------
+    y : str
+        The FMU's input that gets the measured angle [deg].
+    ref : str
+        The FMU's input that gets the reference [deg].
+    u : str
+        The FMU's output that is the differential pressure [MPa].
+    preview : int
+        How many samples ahead the reference is given (``--preview``).
 
     Examples
     --------

@@ -116,7 +116,18 @@ def _verified(target: Path) -> bool:
 
 def build_native(log: list | None = None) -> Path:
     """Compile libpamloop.so into the cache (nothing to do if it is there and matches its
-    recorded digest); its path. Two processes building at once build it once."""
+    recorded digest). Two processes building at once build it once.
+
+    Parameters
+    ----------
+    log : list, optional
+        Receives one dict per compiler run (``cmd``, ``stderr``, ``returncode``).
+
+    Returns
+    -------
+    pathlib.Path
+        The library.
+    """
     target = native_path()
     if _verified(target):
         return target

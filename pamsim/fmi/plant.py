@@ -53,8 +53,15 @@ class FMUPlant:
     ----------
     fmu_path : path-like
         ``PAMRig.fmu`` (FMI 2 or 3, built by ``pamsim fmu build --plant``).
-    load_kg, p0_mpa, seed, sensor_noise :
-        As :class:`pamsim.plant.Plant`; ``p0_mpa`` None keeps the FMU's start value.
+    load_kg : float
+        Mass at the load site [kg].
+    p0_mpa : float, optional
+        Nominal pressure of eq. 3 [MPa]; None keeps the FMU's start value.
+    seed : int, optional
+        Seed of the potentiometer noise.
+    sensor_noise : bool
+        Model the potentiometer's noise and the ADC's quantisation, or return the true
+        angle.
     params : PlantParams, optional
         Plant parameters to set; the fields compiled into the FMU's model must keep
         their built values (the FMU refuses others, naming the field).

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import inspect
 import io
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,8 @@ from nptdms import TdmsFile
 from ..errors import DataError
 from .plausible import check_sample_time
 
-__all__ = ["load_csv", "load_tdms", "MAX_RECORD_ROWS"]
+__all__ = ["load_csv", "load_tdms", "read_record", "record_options", "option_default",
+           "RECORD_OPTIONS", "RECORD_SUFFIXES", "MAX_RECORD_ROWS"]
 
 #: Most rows (samples) a record may have: reading a CSV takes about 0.7 kB of memory a
 #: row and the fit about 150 us a row, so a million rows are about 700 MB and a few
@@ -24,6 +27,22 @@ MAX_RECORD_ROWS = 1_000_000
 _TS_RTOL = 0.01
 #: The first four bytes of every TDMS file (its lead-in's tag).
 TDMS_TAG = b"TDSm"
+#: The record formats, by file name suffix.
+RECORD_SUFFIXES = (".csv", ".tdms")
+#: Every option naming a record's columns (CSV) or channels (TDMS): keyword -> (the
+#: format whose reader takes it, None for both; what it names). The readers' keywords,
+#: ``identify_data``'s, ``load_record``'s and the command line's ``--t-col`` ... ``--ts``
+#: are these (the defaults are the readers').
+RECORD_OPTIONS = {
+    "t_col": (".csv", "time column [s]"),
+    "u_col": (".csv", "input column [MPa]"),
+    "y_col": (".csv", "angle column [deg]"),
+    "group": (".tdms", "group name (needed if the file has several)"),
+    "u_channel": (".tdms", "input channel [MPa]"),
+    "y_channel": (".tdms", "angle channel [deg]"),
+    "t_channel": (".tdms", "time channel [s] (without one: wf_increment)"),
+    "ts": (None, "sample time [s], overriding the time column or channel"),
+}
 
 
 def _ts_from_time(t: np.ndarray, what: str) -> float:
@@ -210,3 +229,59 @@ def load_tdms(path, *, group: str | None = None, u_channel: str = "u", y_channel
                         f"{y_channel!r} {y.size}: a record has both at every sample "
                         f"(truncated file?)")
     return u, y, _tdms_sample_time(grp, path, u_ch, y_ch, t_channel, ts)
+
+
+def record_options(suffix: str, options: Mapping) -> dict:
+    """The ``options`` the reader of ``suffix`` (``".csv"``, ``".tdms"``) takes.
+
+    Parameters
+    ----------
+    suffix : str
+        The record's format.
+    options : mapping
+        Options of :data:`RECORD_OPTIONS` (those of the other format are left out).
+
+    Returns
+    -------
+    dict
+        The keywords for :func:`load_csv` or :func:`load_tdms`; a TypeError names an
+        option that is not in :data:`RECORD_OPTIONS`.
+    """
+    unknown = sorted(set(options) - set(RECORD_OPTIONS))
+    if unknown:
+        raise TypeError(f"unknown record option(s) {', '.join(unknown)}; expected some of "
+                        f"{', '.join(RECORD_OPTIONS)}")
+    return {k: v for k, v in options.items() if RECORD_OPTIONS[k][0] in (suffix, None)}
+
+
+def option_default(name: str):
+    """The default of a record option: its reader's (``"t"`` for ``t_col``...)."""
+    reader = load_tdms if RECORD_OPTIONS[name][0] == ".tdms" else load_csv
+    return inspect.signature(reader).parameters[name].default
+
+
+def read_record(path, **options) -> tuple[np.ndarray, np.ndarray, float]:
+    """``u`` [MPa], ``y`` [deg] and the sample time [s] of a ``.csv`` or ``.tdms`` record.
+
+    Parameters
+    ----------
+    path : path-like
+        The record; its suffix says the format.
+    **options
+        Column or channel names of :data:`RECORD_OPTIONS` (those of the other format
+        are left out; an unknown one is a TypeError naming it).
+
+    Returns
+    -------
+    tuple of (numpy.ndarray, numpy.ndarray, float)
+        The input [MPa], the angle [deg] and the sample time [s].
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    kwargs = record_options(suffix, options)
+    if suffix == ".csv":
+        return load_csv(path, **kwargs)
+    if suffix == ".tdms":
+        return load_tdms(path, **kwargs)
+    raise DataError(f"unknown data format {suffix!r} of {str(path)!r}; expected "
+                    f"{' or '.join(RECORD_SUFFIXES)}")

@@ -90,7 +90,7 @@ def plot_fits(report: IdentificationReport, path, names: Sequence[str] | None = 
         names = [n for n in FIGURE2_EXPERIMENTS if n in have] or have
     results = [report.result(n) for n in names]
     fig, axes = subplots(2, len(results), figsize=(4.5 * len(results), 5.0), sharex="col",
-                         gridspec_kw={"height_ratios": [2, 1]})
+                         height_ratios=[2, 1])
     for col, r in enumerate(results):
         top, bottom = axes[0, col], axes[1, col]
         top.plot(r.t, r.y, color="tab:blue", lw=1.0, label="measured")

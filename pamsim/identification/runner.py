@@ -23,7 +23,7 @@ from controllers import MODEL_PARAMS, ParameterError
 from ..errors import ConfigError, DataError
 from ..plant.factory import DEFAULT_SEED, PlantFactory
 from ..workers import WorkerPool
-from .data import load_csv, load_tdms
+from .data import read_record, record_options
 from .estimator import SOPDTFit, fit_sopdt
 from .signals import CHOSEN_EXPERIMENT, Experiment, paper_experiments
 
@@ -100,8 +100,18 @@ def _call(args: tuple) -> ExperimentResult:
 class IdentificationReport:
     """Per-experiment fits, their mean and SD (the Table 2 analogue) and the chosen model.
 
-    ``sd`` is the sample standard deviation (``ddof = 1``, MATLAB's ``std``) over the
-    experiments, and zero when there is only one.
+    Parameters
+    ----------
+    experiments : tuple of ExperimentResult
+        Every experiment's record and fit.
+    chosen : ExperimentResult
+        The experiment whose model is the design model (the multisine of eq. 5).
+    mean : dict
+        Mean of each eq. 4 parameter over the experiments (``a1``, ``a2``, ``b1``,
+        ``b2`` and ``d`` [samples]).
+    sd : dict
+        Their sample standard deviation (``ddof = 1``, MATLAB's ``std``), zero when
+        there is only one experiment.
     """
 
     experiments: tuple[ExperimentResult, ...]
@@ -211,10 +221,33 @@ def identify(plant: str = "mujoco", load_kg: float = 0.0, *, params=None,
              ) -> IdentificationReport:
     """The paper's identification (Section 2.2) on one of pamsim's plants.
 
-    Runs every experiment of :func:`~.signals.paper_experiments` on a fresh plant
-    (``"mujoco"``, optionally with ``load_kg`` and ``params``; or ``"linear"``, the
-    Table 2 model with ``noise_deg`` of measurement noise) and fits eq. 4 to each.
-    ``workers > 1`` runs the experiments in that many processes.
+    Runs every experiment of :func:`~.signals.paper_experiments` on a fresh plant and
+    fits eq. 4 to each.
+
+    Parameters
+    ----------
+    plant : {"mujoco", "linear"}
+        The MuJoCo rig, or the Table 2 model.
+    load_kg : float
+        Mass at the load site of the MuJoCo plant [kg].
+    params : PlantParams, optional
+        The MuJoCo plant's parameters (default: the documented plant).
+    seed : int, optional
+        Seed of the sensor noise (the MuJoCo plant's, or the linear plant's
+        measurement noise).
+    noise_deg : float
+        Measurement noise of the linear plant [deg rms].
+    d_min, d_max : int
+        Dead times searched [samples].
+    workers : int
+        Processes for the experiments (1: this one).
+    progress : callable, optional
+        Called with each :class:`ExperimentResult` as it arrives.
+
+    Returns
+    -------
+    IdentificationReport
+        Every experiment's fit, their mean and SD, and the chosen (multisine) model.
     """
     factory = PlantFactory(plant, float(load_kg), params, seed=seed, noise_deg=float(noise_deg))
     if workers < 1:
@@ -226,25 +259,36 @@ def identify(plant: str = "mujoco", load_kg: float = 0.0, *, params=None,
                                progress=progress)
 
 
-def identify_data(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
-                  group: str | None = None, u_channel: str = "u", y_channel: str = "y",
-                  t_channel: str | None = None, ts: float | None = None, d_min: int = 0,
-                  d_max: int = 60, progress=None) -> IdentificationReport:
-    """Fit one recorded experiment (``.csv`` or ``.tdms``); the report is named after the
-    file. CSV columns and TDMS channels are chosen by name (:mod:`.data`), and a record
-    has at most :data:`~.data.MAX_RECORD_ROWS` rows; ``progress()`` as the fit goes."""
+def identify_data(path, *, d_min: int = 0, d_max: int = 60, progress=None,
+                  **columns) -> IdentificationReport:
+    """Fit eq. 4 to one recorded experiment (``.csv`` or ``.tdms``).
+
+    A record has at most :data:`~.data.MAX_RECORD_ROWS` rows.
+
+    Parameters
+    ----------
+    path : path-like
+        The record; the report is named after the file.
+    d_min, d_max : int
+        Dead times searched [samples].
+    progress : callable, optional
+        ``progress()`` as the fit goes.
+    **columns
+        The record's column or channel names and sample time
+        (:data:`~.data.RECORD_OPTIONS`: a CSV's ``t_col``, ``u_col``, ``y_col``, a TDMS
+        file's ``group``, ``u_channel``, ``y_channel``, ``t_channel``, and ``ts`` [s]);
+        an unknown one is a TypeError naming it.
+
+    Returns
+    -------
+    IdentificationReport
+        The record's fit as the chosen model (SD zero).
+    """
     path = Path(path)
+    record_options(path.suffix.lower(), columns)  # an unknown option first
     if path.is_dir():
         raise DataError(f"data file {str(path)!r} is a folder; expected a .csv or .tdms file")
     if not path.is_file():
         raise DataError(f"data file {str(path)!r} does not exist")
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        u, y, sample = load_csv(path, t_col=t_col, u_col=u_col, y_col=y_col, ts=ts)
-    elif suffix == ".tdms":
-        u, y, sample = load_tdms(path, group=group, u_channel=u_channel, y_channel=y_channel,
-                                 t_channel=t_channel, ts=ts)
-    else:
-        raise DataError(f"unknown data format {suffix!r} of {str(path)!r}; expected .csv or "
-                        f".tdms")
+    u, y, sample = read_record(path, **columns)
     return fit_record(path.name, u, y, sample, d_min=d_min, d_max=d_max, progress=progress)

@@ -39,7 +39,7 @@ class LinearPlant:
     seed : int, optional
         Seed of the noise generator.
     p0_mpa, p_max_mpa : float
-        Nominal pressure and ceiling used when the loop splits ``u`` by eq. 3. The
+        Nominal pressure and ceiling [MPa] used when the loop splits ``u`` by eq. 3. The
         model knows only the differential pressure, so the defaults (10 and 20 MPa)
         are chosen so that the split never clips for ``|u| <= 10`` MPa and
         :meth:`step_pressures` hands the plant exactly the controller's ``u``.
@@ -117,4 +117,5 @@ class LinearPlant:
 
     @property
     def state(self) -> dict[str, float]:
+        """The plant's own view for logging: its angle ``theta_deg`` [deg]."""
         return {"theta_deg": self._y}

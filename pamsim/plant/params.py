@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields
 
 from .. import paper_data
 from ..errors import ConfigError
+from ..fielddocs import documented_fields
 from ..hardware import ADC_BITS, ADC_RANGE_V, POT_SUPPLY_V, POT_TRAVEL_DEG
 from ..pressure import P_MAX_MPA
 from ..units import DEG, INCH
@@ -22,6 +23,7 @@ MAX_TRANSPORT_DELAY_S = 1.0
 MAX_LSB_DEG = 0.1
 
 
+@documented_fields
 @dataclass(frozen=True)
 class PlantParams:
     """Every physical parameter of the plant, with where its value comes from.

@@ -31,7 +31,7 @@ from controllers import PAPER_TS
 
 from ..checks import input_file
 from ..errors import DataError
-from ..identification.data import load_csv, load_tdms
+from ..identification.data import load_csv, load_tdms, record_options
 from ..rig.logger import LOG_COLUMNS, load_log
 from ..workers import WorkerPool
 from .calibration import FITTED, PRESLIP_RATIOS
@@ -95,6 +95,7 @@ def load_record(path, *, load_kg: float = 0.0, **columns) -> Record:
         raise DataError(f"record {str(path)!r} is a folder; expected a .csv or .tdms file")
     input_file(path, "record")  # a fifo, a device or a missing file, named
     suffix = path.suffix.lower()
+    record_options(suffix, columns)  # an unknown keyword is refused, naming it
     if suffix == ".csv" and _is_rig_log(path):
         rec = load_log(path)
         p0 = rec.meta.get("p0_mpa")
@@ -102,12 +103,9 @@ def load_record(path, *, load_kg: float = 0.0, **columns) -> Record:
                       p_a=rec["p_a_cmd_mpa"], p_p=rec["p_p_cmd_mpa"], load_kg=load_kg,
                       p0_mpa=float(p0) if p0 is not None else None)
     if suffix == ".csv":
-        u, y, ts = load_csv(path, **{k: v for k, v in columns.items()
-                                     if k in ("t_col", "u_col", "y_col", "ts")})
+        u, y, ts = load_csv(path, **record_options(suffix, columns))
     elif suffix == ".tdms":
-        u, y, ts = load_tdms(path, **{k: v for k, v in columns.items()
-                                      if k in ("group", "u_channel", "y_channel",
-                                               "t_channel", "ts")})
+        u, y, ts = load_tdms(path, **record_options(suffix, columns))
     else:
         raise DataError(f"unknown record format {suffix!r} of {str(path)!r}; expected .csv "
                         f"(an experiment or a rig log) or .tdms")

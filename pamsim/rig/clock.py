@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..errors import ConfigError
+from ..protocols import ActuatorIO, as_actuator
 
 __all__ = ["SoftwareClock", "ClockStats", "PacedIO", "IntervalMeter"]
 
@@ -161,7 +162,7 @@ class IntervalMeter:
             self._work_s = self._now() - self._last_tick
 
 
-class PacedIO:
+class PacedIO(ActuatorIO):
     """An :class:`~pamsim.loop.ActuatorIO` whose ``write`` also waits on a clock.
 
     Used by ``pamsim rig run --dry-run`` so the simulated plant runs in real time
@@ -169,12 +170,10 @@ class PacedIO:
     """
 
     def __init__(self, io, clock: SoftwareClock) -> None:
-        self.io = io
+        self.io = io = as_actuator(io)
         self.ts = io.ts
         self.clock = clock
-        for name in ("p0_mpa", "p_max_mpa"):
-            if hasattr(io, name):
-                setattr(self, name, getattr(io, name))
+        self.p0_mpa, self.p_max_mpa = io.p0_mpa, io.p_max_mpa
         self.pacing = "software"
 
     @property
@@ -198,13 +197,12 @@ class PacedIO:
         self.io.write(p_anterior_mpa, p_posterior_mpa)
         self.clock.wait()
 
-    def vent(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
+    def write_now(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
         """Write now, without waiting for the clock (the safety layer's vent)."""
-        self.io.write(p_anterior_mpa, p_posterior_mpa)
+        self.io.write_now(p_anterior_mpa, p_posterior_mpa)
 
     def extra(self) -> dict[str, float]:
-        fn = getattr(self.io, "extra", None)
-        return fn() if fn is not None else {}
+        return self.io.extra()
 
     def close(self) -> None:
         self.io.close()

@@ -25,6 +25,7 @@ import math
 from typing import Any
 
 from ..errors import ConfigError, SafetyStop
+from ..protocols import ActuatorIO
 from .clock import IntervalMeter, SoftwareClock
 from .config import RigConfig
 
@@ -67,7 +68,7 @@ def _open_problem(nidaqmx, exc: BaseException) -> ConfigError | None:
     return None
 
 
-class NIDaqIO:
+class NIDaqIO(ActuatorIO):
     """The rig behind the loop protocol: ``read() -> angle [deg]``, ``write(p_a, p_p)``.
 
     Parameters
@@ -127,7 +128,7 @@ class NIDaqIO:
         for name, channel in (("p_a_cmd", v.anterior_ao), ("p_p_cmd", v.posterior_ao)):
             self._ao.ao_channels.add_ao_voltage_chan(channel, name_to_assign_to_channel=name,
                                                      min_val=lo, max_val=hi)
-        self.vent(*self.safe)
+        self.write_now(*self.safe)
         mode = cfg.loop.pacing
         if mode in ("hardware", "auto"):
             try:
@@ -219,7 +220,7 @@ class NIDaqIO:
     def write(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
         """Command both valves, then wait for the end of the period."""
         if not (math.isfinite(p_anterior_mpa) and math.isfinite(p_posterior_mpa)):
-            self.vent(*self.safe)
+            self.write_now(*self.safe)
             raise SafetyStop(f"refusing non-finite pressure command "
                              f"({p_anterior_mpa!r}, {p_posterior_mpa!r}) MPa")
         self._write_ao(p_anterior_mpa, p_posterior_mpa)
@@ -230,7 +231,7 @@ class NIDaqIO:
         else:
             self._clock.wait()
 
-    def vent(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
+    def write_now(self, p_anterior_mpa: float, p_posterior_mpa: float) -> None:
         """Command pressures now, without waiting for the clock (the safety layer's vent)."""
         self._write_ao(p_anterior_mpa, p_posterior_mpa)
 
@@ -269,7 +270,7 @@ class NIDaqIO:
         try:
             if self._ao is not None:
                 try:
-                    self.vent(*self.safe)
+                    self.write_now(*self.safe)
                 except Exception as exc:  # noqa: BLE001 - record; the tasks must still go
                     self.close_errors.append(f"venting on close failed: "
                                              f"{type(exc).__name__}: {exc}")

@@ -138,9 +138,10 @@ class CsvLogger:
             self._write_all(data)
         self._last_flush = self._clock()
 
-    def close(self, **meta: Any) -> None:
-        """Flush, close, and add ``meta`` to the metadata file (also when the last flush
-        fails, a full disk: the footer says so, then the error is raised)."""
+    def close(self, footer: Mapping[str, Any] | None = None) -> None:
+        """Flush, close, and add ``footer`` (how the run ended, its timing...) to the
+        metadata file (also when the last flush fails, a full disk: the footer says so,
+        then the error is raised)."""
         if self._fd is None:
             return
         error = None
@@ -151,7 +152,7 @@ class CsvLogger:
         finally:
             os.close(self._fd)
             self._fd = None
-        self.meta.update(meta)
+        self.meta.update(footer or {})
         self.meta["rows"] = self.rows
         if error is not None:
             self.meta["write_error"] = f"{error.strerror or error} ({error.filename})"

@@ -20,6 +20,7 @@ from ..laws import FMU_PREFIX, is_builtin
 from ..loop import SimIO, partial_record, run_loop
 from ..plant.linear import LinearPlant
 from ..plant.mujoco_plant import Plant
+from ..protocols import as_actuator
 from ..signals import Terminated
 from .clock import PacedIO, SoftwareClock
 from .logger import CsvLogger
@@ -80,9 +81,8 @@ def build_dry_io(cfg, plant: str = "auto", pacing: bool = True, params=None):
 
 
 def _extra_names(io) -> list[str]:
-    names = getattr(io, "extra_names", None)
-    if names is not None:
-        return list(names)
+    if io.extra_names is not None:
+        return list(io.extra_names)
     try:
         return list(io.extra())
     except Exception:  # noqa: BLE001 - extras are optional
@@ -99,12 +99,13 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
     vents through the safety layer, writes the log's footer (``status``
     ``interrupted``, ``terminated`` or ``error: ...``) and raises.
     """
+    base_io = as_actuator(base_io)
     safety = SafetyLayer(base_io, cfg)
     ctl = GuardedController(controller, safety)
     info = {"ts": cfg.ts, "reference": trajectory.name, "n_steps": n_steps,
             "config": cfg.source, "p0_mpa": cfg.safety.p0_mpa,
             "p_max_mpa": cfg.safety.p_max_mpa, "safe_state": cfg.safety.safe_state,
-            "pacing": getattr(base_io, "pacing", "none"),
+            "pacing": base_io.pacing,
             "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
     info.update(meta or {})
     logger = None
@@ -124,7 +125,7 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
                "p_a": p_a, "p_p": p_p, "flags": safety.flags,
                "u_applied": 0.5 * (p_p - p_a), "e_k": row["e_k_deg"],
                "s_k": row["s_k_deg"], "p_hat": row["p_hat_deg"],
-               "late_ms": 1e3 * float(getattr(base_io, "last_late_s", math.nan))}
+               "late_ms": 1e3 * float(base_io.last_late_s)}
         out.update(safety.extra_at_write)
         logger.append(out)
 
@@ -152,12 +153,12 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         status = f"error: {type(exc).__name__}: {exc}"
         raise
     finally:
-        stats = getattr(base_io, "timing_stats", None)
+        stats = base_io.timing_stats
         if logger is not None:
-            logger.close(status=status, stop_reason=safety.stop_reason,
-                         stop_flags=safety.stop_flags, vent_count=safety.vent_count,
-                         timing=stats.as_dict() if stats is not None else {},
-                         ended_utc=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
+            logger.close({"status": status, "stop_reason": safety.stop_reason,
+                          "stop_flags": safety.stop_flags, "vent_count": safety.vent_count,
+                          "timing": stats.as_dict() if stats is not None else {},
+                          "ended_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")})
     return record, safety, stop
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SafetyStop
+from ..protocols import ActuatorIO, Controller, as_actuator, as_controller
 from .config import RigConfig
 
 __all__ = ["SafetyLayer", "GuardedController", "FLAG_NAMES", "CLAMPED", "RATE_LIMITED",
@@ -47,20 +48,20 @@ def describe_flags(flags: int) -> list[str]:
     return [name for bit, name in FLAG_NAMES.items() if int(flags) & bit]
 
 
-class SafetyLayer:
+class SafetyLayer(ActuatorIO):
     """An :class:`~pamsim.loop.ActuatorIO` that enforces the rig's limits on another one.
 
     Parameters
     ----------
     io : ActuatorIO
-        What is protected. If it has ``vent(p_a, p_p)``, venting uses it (an immediate
-        write that does not wait for the clock); otherwise ``write``.
+        What is protected; venting uses its ``write_now`` (an immediate write that does
+        not wait for the clock).
     cfg : RigConfig
         Limits (``[safety]``) and overrun policy (``[loop]``).
     """
 
     def __init__(self, io, cfg: RigConfig) -> None:
-        self.io = io
+        self.io = io = as_actuator(io)
         self.cfg = cfg
         s = cfg.safety
         self.ts = io.ts
@@ -132,20 +133,19 @@ class SafetyLayer:
             self.last_command = (p_a, p_p)
             self._stop(IO_FAULT, f"writing the valves failed: {type(exc).__name__}: {exc}", exc)
         self.last_command = (p_a, p_p)
-        if getattr(self.io, "last_overrun", False):
+        if self.io.last_overrun:
             flags |= OVERRUN
             self.consecutive_overruns += 1
         else:
             self.consecutive_overruns = 0
         self.flags = flags
         if self.consecutive_overruns >= self.max_overruns:
-            late = 1e3 * float(getattr(self.io, "last_late_s", math.nan))
+            late = 1e3 * float(self.io.last_late_s)
             self._stop(OVERRUN, f"{self.consecutive_overruns} consecutive periods overran "
                                 f"(last {late:.2f} ms late; ts = {1e3 * self.ts:g} ms)")
 
     def extra(self) -> dict[str, float]:
-        fn = getattr(self.io, "extra", None)
-        return fn() if fn is not None else {}
+        return self.io.extra()
 
     def close(self) -> None:
         """Vent (always) and close the wrapped actuator (once)."""
@@ -163,11 +163,7 @@ class SafetyLayer:
         self.vent_count += 1
         p_a, p_p = self.safe
         try:
-            vent = getattr(self.io, "vent", None)
-            if vent is not None:
-                vent(p_a, p_p)
-            else:
-                self.io.write(p_a, p_p)
+            self.io.write_now(p_a, p_p)
             self.last_command = (p_a, p_p)
         except Exception as exc:  # noqa: BLE001 - report, the close still runs
             self.vent_errors.append(f"{type(exc).__name__}: {exc}")
@@ -187,20 +183,26 @@ class SafetyLayer:
         raise SafetyStop(reason) from cause
 
 
-class GuardedController:
+class GuardedController(Controller):
     """A controller whose non-finite outputs stop the run through the safety layer.
 
     :func:`pamsim.loop.run_loop` would refuse a NaN ``u`` in the eq. 3 split anyway;
     the guard turns it into a vent and a :class:`SafetyStop` that says what happened.
-    Every other attribute is the wrapped controller's.
+    The protocol's members are the wrapped controller's.
     """
 
     def __init__(self, controller, safety: SafetyLayer) -> None:
-        self._controller = controller
+        self._controller = controller = as_controller(controller)
         self._safety = safety
+        self.preview, self.ts = controller.preview, controller.ts
+        self.name, self.u_min, self.u_max = controller.name, controller.u_min, controller.u_max
 
-    def __getattr__(self, name: str):
-        return getattr(self._controller, name)
+    @property
+    def last(self):
+        return self._controller.last
+
+    def close(self) -> None:
+        self._controller.close()
 
     def step(self, y_deg: float, ref_ahead_deg: float) -> float:
         u = self._controller.step(y_deg, ref_ahead_deg)

@@ -196,17 +196,37 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
               params=None) -> dict[str, Any]:
     """Run everything and write ``out_dir/results.md``, its figures and results.json.
 
-    ``params`` (:class:`~pamsim.plant.PlantParams`) replaces the default plant, for
-    the identification, every run and the authority.
+    Parameters
+    ----------
+    out_dir : path-like
+        The report's folder (created); figures go to ``out_dir/img``.
+    workers : int
+        Worker processes for the runs.
+    cycles : int
+        Reference cycles recorded and scored per run (Section 4.1: 10).
+    warmup_cycles : int
+        Cycles run first and left out of the metrics (default 0, the paper's protocol).
+    rerun_dir : path-like, optional
+        Save one rerun recording per run there.
+    progress : bool
+        Show a progress bar on a terminal.
+    command : str
+        The command the report says made it.
+    params : PlantParams, optional
+        Replaces the default plant, for the identification, every run and the
+        authority.
 
-    Returns the ``--json`` document ``{"identification", "rows", "beyond_rows",
-    "wall_s"}``: ``rows`` are the paper's columns (:data:`PAPER_COLUMNS`, Table 3
-    gains), each a track document with the paper's MTE and RMSTE; ``beyond_rows`` the
-    learning law and the PI-Smith baseline, each with the memoryless law beside it.
-    Every row carries ``variant``, ``disturbance_observer``, ``cycles``,
-    ``warmup_cycles``, ``rmste_first_cycle_deg``, ``rmste_last5_deg`` and the per-cycle
-    ``rmste_cycles_deg``. results.json adds ``variant_rows`` (the printed law, DSMC
-    with its observer) and the retuned runs.
+    Returns
+    -------
+    dict
+        The ``--json`` document ``{"identification", "rows", "beyond_rows",
+        "wall_s"}``: ``rows`` are the paper's columns (:data:`PAPER_COLUMNS`, Table 3
+        gains), each a track document with the paper's MTE and RMSTE; ``beyond_rows``
+        the learning law and the PI-Smith baseline, each with the memoryless law beside
+        it. Every row carries ``variant``, ``disturbance_observer``, ``cycles``,
+        ``warmup_cycles``, ``rmste_first_cycle_deg``, ``rmste_last5_deg`` and the
+        per-cycle ``rmste_cycles_deg``. results.json adds ``variant_rows`` (the printed
+        law, DSMC with its observer) and the retuned runs.
     """
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -224,12 +244,17 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
+    return _write(out_dir, ident, rows, tuned, meta, auth)
+
+
+def _write(out_dir: Path, ident, rows, tuned, meta, auth) -> dict[str, Any]:
+    """results.md and results.json of the runs; the ``--json`` document."""
     figures = {k: f"img/{v}" for k, v in FIGURES.items()}
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
     (out_dir / "results.md").write_text(md)
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
-           "beyond_rows": rows["beyond"], "wall_s": wall}
+           "beyond_rows": rows["beyond"], "wall_s": meta["wall_s"]}
     full = {**doc, "variant_rows": rows["printed"] + rows["observer"],
             "retuned_rows": rows["retuned"],
             "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}}

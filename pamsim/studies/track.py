@@ -50,6 +50,7 @@ from ..loop import (
 from ..metrics import of_record
 from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED, PLANT_KINDS, PlantFactory, make_plant
+from ..protocols import as_controller
 from ..trajectories import DEFAULT_CYCLES, scenario
 
 __all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model",
@@ -81,20 +82,47 @@ def design_model(kind: str = "mujoco", params=None) -> SOPDTModel:
 class TrackSpec:
     """Everything that defines one tracking run (picklable, for worker processes).
 
-    ``controller`` is a built-in law, ``python:MODULE:NAME`` or ``fmu:PATH``
-    (:func:`pamsim.laws.make_controller`); ``gains`` are its keyword parameters
-    (:func:`pamsim.laws.gains` gives the named sets), or a mapped FMU's parameters,
-    and ``gains_name`` names them in reports; ``fmu_map`` maps a foreign FMU's
-    variables (``--fmu-map``); ``model`` is the design model (default
-    :func:`design_model` of the plant); ``p0_mpa`` the plant's nominal pressure
-    (default its own); ``params`` the MuJoCo plant's :class:`~pamsim.plant.PlantParams`;
-    ``sensor_noise`` the potentiometer's noise on or off; ``engine`` one of
-    :data:`ENGINES`: the Python loop (the reference, the default), the native loop
-    of ``pamsim fmu build --native`` (an error if it is not built or cannot run this
-    spec), or ``"auto"``, native when it can (what reproduce and sweep use);
-    ``step_timeout_s``, when given, runs a ``python:`` or ``fmu:`` controller in a
-    process of its own whose crash, exit or step longer than this [s] ends the run
-    with an error naming it (:mod:`pamsim.isolation`; ``pamsim track`` does).
+    Parameters
+    ----------
+    scenario : str
+        A scenario id of :data:`pamsim.trajectories.SCENARIOS`.
+    controller : str
+        A built-in law, ``python:MODULE:NAME`` or ``fmu:PATH``
+        (:func:`pamsim.laws.make_controller`).
+    load_kg : float
+        Mass at the load site [kg] (Section 4.1: 0 or 2.5 kg).
+    cycles : int
+        Reference cycles recorded and scored, from the start (Section 4.1: 10).
+    warmup_cycles : int
+        Cycles run before the recorded ones and left out of the metrics (default 0,
+        the paper's protocol).
+    plant : str
+        ``"mujoco"``, ``"linear"`` (the paper's model) or ``"fmu:PATH"`` to PAMRig.fmu.
+    params : PlantParams, optional
+        The MuJoCo plant's parameters (default: the documented plant).
+    seed : int, optional
+        Seed of the sensor noise.
+    gains : dict
+        The law's keyword parameters (:func:`pamsim.laws.gains` gives the named sets),
+        or a mapped FMU's parameters.
+    gains_name : str
+        The name of ``gains`` in reports.
+    model : SOPDTModel, optional
+        The design model (default :func:`design_model` of the plant).
+    p0_mpa : float, optional
+        The plant's nominal pressure [MPa] (default its own).
+    fmu_map : FMUMap, optional
+        A foreign FMU's variables (``--fmu-map``).
+    sensor_noise : bool
+        The potentiometer's noise on or off.
+    engine : {"python", "native", "auto"}
+        The Python loop (the reference, the default), the native loop of ``pamsim fmu
+        build --native`` (an error if it is not built or cannot run this spec), or
+        native when it can (what reproduce and sweep use).
+    step_timeout_s : float, optional
+        Run a ``python:`` or ``fmu:`` controller in a process of its own whose crash,
+        exit or step longer than this [s] ends the run with an error naming it
+        (:mod:`pamsim.isolation`; ``pamsim track`` does).
     """
 
     scenario: str
@@ -140,7 +168,17 @@ class TrackSpec:
 
 @dataclass(frozen=True, eq=False)
 class TrackResult:
-    """What :func:`track` returns: the ``--json`` document, every control period, the plant."""
+    """What :func:`track` returns: the ``--json`` document, every control period, the plant.
+
+    Parameters
+    ----------
+    document : dict
+        The ``pamsim track --json`` document (keys :data:`TRACK_KEYS`).
+    record : RunRecord
+        Every control period of the run.
+    plant : object
+        The plant the run was made on (closed), for a recording's 3D scene.
+    """
 
     document: dict[str, Any]
     record: RunRecord
@@ -148,6 +186,7 @@ class TrackResult:
 
     @property
     def rmste_deg(self) -> float:
+        """The run's RMSTE [deg] (Section 4.1)."""
         return float(self.document["rmste_deg"])
 
 
@@ -160,6 +199,14 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
         The run, or a scenario id with the other :class:`TrackSpec` fields as keywords.
     on_step : callable, optional
         ``on_step(k, row)`` after every control period (see :func:`pamsim.loop.run_loop`).
+    **fields
+        :class:`TrackSpec` fields (over ``spec``'s when it is one); an unknown one is a
+        TypeError naming it.
+
+    Returns
+    -------
+    TrackResult
+        The ``--json`` document, the record and the plant.
 
     Examples
     --------
@@ -176,7 +223,7 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     plant = _make_plant(spec)  # first: an FMU that is not the rig is refused at once
     traj = scenario(spec.scenario)
     try:
-        ctl = _make_controller(spec, traj)
+        ctl = as_controller(_make_controller(spec, traj))
     except BaseException:
         _close(plant)
         raise
@@ -187,15 +234,18 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     wall0 = time.perf_counter()
     try:
         rec = _run(spec, ctl, plant, traj, n, warm, meta, on_step)
-    finally:
-        for obj in (ctl, plant):  # an FMU instance is freed even on error
-            _close(obj)
+    finally:  # an FMU instance is freed even on error
+        try:
+            ctl.close()
+        finally:
+            _close(plant)
     wall = time.perf_counter() - wall0
     return TrackResult(track_document(spec, rec, wall), rec, plant)
 
 
-def _close(obj) -> None:
-    close = getattr(obj, "close", None)
+def _close(plant) -> None:
+    """Free a plant that holds something (an FMU instance); the others have no close."""
+    close = getattr(plant, "close", None)
     if close is not None:
         close()
 
@@ -259,7 +309,7 @@ def _native(spec: TrackSpec, ctl, plant, on_step) -> bool:
 
 def _limits(ctl) -> tuple[float, float] | None:
     """The controller's input limits [MPa] where it says (a foreign FMU does not)."""
-    lo, hi = getattr(ctl, "u_min", None), getattr(ctl, "u_max", None)
+    lo, hi = ctl.u_min, ctl.u_max
     if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
         return float(lo), float(hi)
     return None

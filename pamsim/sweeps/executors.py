@@ -30,7 +30,7 @@ from .runner import (
     say_native,
 )
 from .spec import Study, load_spec
-from .store import POINTS_FILE, PointLog, fmt_cell, parse_row
+from .store import POINTS_FILE, PointLog, fmt_cell, rows_in_order
 
 __all__ = ["StudyResult", "run_study", "EXECUTORS"]
 
@@ -170,13 +170,17 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     workers : int, optional
         Local processes or LocalCluster workers (default: the CPU count; at most
         :data:`pamsim.checks.MAX_WORKERS_PER_CORE` per core).
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:8786``), with ``executor="dask"``.
+    runner : callable, optional
+        ``runner(point) -> result dict``; default :func:`~.runner.run_point`.
     retry_failed : bool
         Run again the points recorded as failed (``error``, ``timed_out``); ``crashed``
         points are run again on every resume.
-    runner : callable, optional
-        ``runner(point) -> result dict``; default :func:`~.runner.run_point`.
     points : sequence of Point, optional
         The study's points if already expanded (:func:`~.points.expand`).
+    dask_processes : bool
+        The LocalCluster's workers are processes (default) or threads.
     progress : callable, optional
         ``progress(message)`` for what happens (failed points, totals, damaged rows).
     bar_enabled : bool
@@ -186,6 +190,12 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     timeout_s : float, optional
         A point's time limit with the local executor [s] (default
         :func:`~.plan.point_timeout_s`).
+
+    Returns
+    -------
+    StudyResult
+        The rows of the study's points in point order, and how many were run and
+        reused.
     """
     if not isinstance(study, Study):
         study = load_spec(study)
@@ -212,13 +222,8 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
             _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
         finally:
             log.close()
-    rows = []
-    for p in pts:
-        r = parse_row(done[p.key])
-        r["index"] = p.index  # the row of a repeated point, at each of its places
-        rows.append(r)
-    return StudyResult(rows=rows, computed=len(unique), skipped=len(pts) - len(todo),
-                       path=log.path)
+    return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
+                       skipped=len(pts) - len(todo), path=log.path)
 
 
 def _todo(log: PointLog, pts, retry_failed: bool, say):

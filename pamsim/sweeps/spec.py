@@ -182,7 +182,18 @@ class Study:
 
 
 def load_spec(path) -> Study:
-    """Read and validate a study TOML file; ConfigError naming the bad key otherwise."""
+    """Read and validate a study TOML file.
+
+    Parameters
+    ----------
+    path : path-like
+        The spec (docs/sweeps.md).
+
+    Returns
+    -------
+    Study
+        The validated study; a ConfigError names the bad key otherwise.
+    """
     doc = read_toml(path, "study spec")
     return parse_spec(doc, source=str(path))
 

@@ -23,7 +23,8 @@ from typing import Any
 from ..errors import ConfigError, shown
 from .runner import STATUSES
 
-__all__ = ["PointLog", "read_points", "read_store", "parse_row", "fmt_cell", "POINTS_FILE"]
+__all__ = ["PointLog", "read_points", "read_store", "parse_row", "rows_in_order", "fmt_cell",
+           "POINTS_FILE"]
 
 #: The results file of a study's folder.
 POINTS_FILE = "points.csv"
@@ -55,6 +56,20 @@ def parse_row(row: Mapping[str, str]) -> dict[str, Any]:
         except (ValueError, OverflowError):
             raise ValueError(f"column {k!r} holds {shown(v)}, not a number") from None
     return out
+
+
+def rows_in_order(points, stored: Mapping[str, Mapping[str, str]]
+                  ) -> tuple[list[dict[str, Any]], list[int]]:
+    """The stored rows of ``points`` in point order, each with its point's ``index`` (a
+    repeated point's row at each of its places), and the indices of the points that
+    have none."""
+    rows, missing = [], []
+    for p in points:
+        if p.key in stored:
+            rows.append({**parse_row(stored[p.key]), "index": p.index})
+        else:
+            missing.append(p.index)
+    return rows, missing
 
 
 def _check(cells: list[str], header: list[str]) -> dict[str, str]:
