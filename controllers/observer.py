@@ -27,7 +27,7 @@ filter, no gain estimate, no ``p_hat``).
 
 from __future__ import annotations
 
-from ._checks import flag, in_range, positive
+from ._checks import ParameterError, flag, in_range, positive
 from .model import DelayFreeCopy, SOPDTModel
 
 __all__ = ["PaperObserver", "DelayObserver", "DEFAULT_BETA"]
@@ -134,17 +134,18 @@ class DelayObserver:
                  forgetting: float = 0.999, theta_bounds: tuple[float, float] = (-0.5, 1.0),
                  p_max: float = 1.0, estimate: bool = True) -> None:
         if predictor not in ("gain", "hold"):
-            raise ValueError(f"predictor must be 'gain' or 'hold', got {predictor!r}")
+            raise ParameterError(f"predictor must be 'gain' or 'hold', got {predictor!r}")
         self.model = model
         self.horizon = model.d
         self.beta = in_range("beta", beta, 0.0, 1.0)
         if self.beta >= 1.0:
-            raise ValueError(f"beta must be < 1, got {beta!r}")
+            raise ParameterError(f"beta must be < 1, got {beta!r}")
         self.predictor = predictor
         self.forgetting = in_range("forgetting", forgetting, 0.0, 1.0, lo_open=True)
         lo, hi = theta_bounds
         if not (-1.0 < lo <= 0.0 <= hi):
-            raise ValueError(f"theta_bounds must satisfy -1 < lo <= 0 <= hi, got {theta_bounds!r}")
+            raise ParameterError(f"theta_bounds must satisfy -1 < lo <= 0 <= hi, got "
+                                 f"{theta_bounds!r}")
         self.theta_bounds = (float(lo), float(hi))
         self.p_max = positive("p_max", p_max)
         self.estimate = flag("estimate", estimate)

@@ -10,6 +10,9 @@ The public API, one call per job (the command line sits on top of it)::
     pamsim.build_rig_fmu(out_dir, fmi_version)             # the rig as an FMU
     pamsim.build_native()                                  # the native closed loop
     pamsim.run_study(spec_path, out_dir)                   # a sweep
+    pamsim.read_sweep(spec_path, out_dir)                  # what a sweep's folder holds
+    pamsim.fit_plant_data(paths, out_toml)                 # the plant fitted to records
+    pamsim.run_on_rig(config, scenario, dry_run=DryRun())  # a run on the rig (or dry)
 
 and the parts they are made of: :class:`Plant`, :class:`PlantParams`,
 :class:`LinearPlant`, :class:`FMUPlant`, :func:`run_loop`, :func:`make_controller` (a
@@ -41,6 +44,11 @@ _API = {
     "build_native": "pamsim.fmi.native",
     "FMUPlant": "pamsim.fmi.plant",
     "run_study": "pamsim.sweeps.executors",
+    "read_sweep": "pamsim.sweeps.executors",
+    "fit_plant_data": "pamsim.calibration.data_fit",
+    "run_on_rig": "pamsim.rig.session",
+    "RigResult": "pamsim.rig.session",
+    "DryRun": "pamsim.rig.session",
     "load_spec": "pamsim.sweeps.spec",
     "Plant": "pamsim.plant.mujoco_plant",
     "PlantParams": "pamsim.plant.params",

@@ -9,9 +9,7 @@ writes to test a folder is removed at once.
 
 from __future__ import annotations
 
-import argparse
 import errno
-import math
 import os
 import stat
 import tempfile
@@ -22,8 +20,8 @@ from controllers import PAPER_TS
 
 from .errors import ConfigError
 
-__all__ = ["output_file", "output_dir", "input_file", "read_toml", "finite_float",
-           "nonnegative_int", "check_run_length", "check_workers", "cores", "check_name",
+__all__ = ["output_file", "output_dir", "input_file", "read_toml", "check_run_length",
+           "check_workers", "cores", "check_name",
            "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
            "MAX_TOML_BYTES"]
 
@@ -220,28 +218,6 @@ def check_workers(n, what: str = "--workers") -> int:
         raise ConfigError(f"{what} {n} is more than this machine takes: at most "
                           f"{MAX_WORKERS_PER_CORE} worker processes per core, {limit} on "
                           f"its {cores()} core(s)")
-    return n
-
-
-def finite_float(text: str) -> float:
-    """An argparse ``type``: a finite number (``nan`` and ``inf`` are refused)."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return x
-
-
-def nonnegative_int(text: str) -> int:
-    """An argparse ``type``: a whole number >= 0 (a seed, a count)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
     return n
 
 

@@ -6,7 +6,7 @@ from controllers import MeasurementError, ParameterError
 
 __all__ = ["PamsimError", "ConfigError", "DataError", "PhysicsError", "SafetyStop",
            "ParameterError", "MeasurementError", "as_float", "shown", "shorten",
-           "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
+           "is_input_error", "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
 
 #: Longest value a message shows [characters]: a longer one is cut, with its size.
 MAX_SHOWN_CHARS = 80
@@ -33,6 +33,15 @@ class PhysicsError(PamsimError, RuntimeError):
 
 class SafetyStop(PamsimError, RuntimeError):
     """The safety layer vented the actuator and stopped the loop."""
+
+
+def is_input_error(exc: BaseException) -> bool:
+    """``exc`` says that pamsim's input was wrong: one of pamsim's own errors that is a
+    ValueError (:class:`ConfigError`, :class:`DataError` and their kin) or the laws'
+    :class:`ParameterError` and :class:`MeasurementError`; a plain ValueError (numpy's,
+    a bug's) is not."""
+    return (isinstance(exc, PamsimError) and isinstance(exc, ValueError)) or isinstance(
+        exc, (ParameterError, MeasurementError))
 
 
 def shown(value, limit: int = MAX_SHOWN_CHARS) -> str:

@@ -1,4 +1,4 @@
-"""pamsim.checks: output and input paths, argparse number types, the run length."""
+"""pamsim.checks: output and input paths, the run length; the command line's number types."""
 
 from __future__ import annotations
 
@@ -11,12 +11,11 @@ from pamsim.checks import (
     MAX_RUN_S,
     MAX_RUN_STEPS,
     check_run_length,
-    finite_float,
     input_file,
-    nonnegative_int,
     output_dir,
     output_file,
 )
+from pamsim.cli.common import finite_float, nonnegative_int
 from pamsim.errors import ConfigError
 
 

@@ -21,6 +21,9 @@ from pathlib import Path
 import pytest
 from cli_helpers import check_all, check_batch, no_traceback, pamsim
 
+from controllers import ParameterError
+from pamsim.errors import ConfigError, PhysicsError
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_RIG = ROOT / "examples" / "rig.toml"
 LAW = Path(__file__).resolve().parent / "data" / "faulty_law.py"
@@ -333,6 +336,10 @@ def test_sweep_options_are_checked_before_the_first_run(tmp_path):
 
 @pytest.mark.parametrize(("exc", "code", "words"), [
     (KeyError("boom"), 1, ["internal error", "KeyError", "report"]),
+    (ValueError("operands could not be broadcast"), 1, ["internal error", "ValueError"]),
+    (ConfigError("--x must be > 0"), 2, ["error: --x must be > 0"]),
+    (ParameterError("beta must be < 1"), 2, ["error: beta must be < 1"]),
+    (PhysicsError("the joint angle is not finite"), 1, ["error: the joint angle"]),
     (OSError(28, "No space left on device", "out/x.csv"), 1, ["No space left", "out/x.csv"]),
     (MemoryError(), 1, ["out of memory"]),
     (KeyboardInterrupt(), 130, ["interrupted"]),

@@ -10,7 +10,7 @@ import types
 import pytest
 from conftest import RERUN_ANALYTICS_CONFIG
 
-from pamsim import doctor
+from pamsim.cli import doctor
 
 
 def test_report_keys_and_rerun_setting_read_from_its_file(monkeypatch):

@@ -1,11 +1,11 @@
-"""Strict JSON documents (pamsim.jsonio)."""
+"""Strict JSON documents (pamsim.cli.jsonio)."""
 
 import json
 import math
 
 import numpy as np
 
-from pamsim.jsonio import dumps, json_safe
+from pamsim.cli.jsonio import dumps, json_safe
 
 
 def test_non_finite_numbers_become_null_and_numpy_scalars_plain():

@@ -86,6 +86,12 @@ def _identify_data(tmp_path):
     pamsim.identify_data(path, **{UNKNOWN: 1})
 
 
+def _fit_plant_data(tmp_path):
+    path = tmp_path / "r.csv"
+    path.write_text("t,u,y\n0,0,0\n0.005,0,0\n")
+    pamsim.fit_plant_data([path], tmp_path / "p.toml", **{UNKNOWN: 1})
+
+
 def _replace():
     PAPER_MODEL.replace(**{UNKNOWN: 1.0})
 
@@ -116,6 +122,7 @@ CASES = {
     "pamsim.plant.record_fit.load_record": _load_record,
     "pamsim.identification.data.read_record": _read_record,
     "pamsim.identification.runner.identify_data": _identify_data,
+    "pamsim.calibration.data_fit.fit_plant_data": _fit_plant_data,
     "controllers.model.SOPDTModel.replace": _replace,
     "pamsim.isolation.controller": _controller,
     "pamsim.isolation.IsolatedController.__init__": _isolated,

@@ -3,8 +3,9 @@
 Each command module parses its arguments (``register(subparsers)``) and calls the
 API (``run(args)``); the domain modules know nothing of the command line. Every
 error ends the command with one line on stderr, never a traceback: exit code 2
-for input that was refused (a value, a file, a path, a missing driver), 1 for a
-run that started and failed, 3 for a rig run the safety layer stopped, 130 for
+for input that was refused (pamsim's own input errors,
+:func:`pamsim.errors.is_input_error`: a value, a file, a path, a missing driver), 1
+for a run that started and failed, 3 for a rig run the safety layer stopped, 130 for
 Ctrl-C, 143 and 129 for SIGTERM and SIGHUP (handled like Ctrl-C,
 :mod:`pamsim.signals`). An option that takes a value may be given once. Anything
 else is a bug, reported as an internal error with exit code 1 (``PAMSIM_DEBUG=1``
@@ -21,7 +22,7 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from ..errors import PamsimError, shorten
+from ..errors import MeasurementError, PamsimError, ParameterError, is_input_error, shorten
 from ..signals import Terminated, exit_code, signal_name
 from . import bench, doctor, fmu, identify, plant, reproduce, rig, studies, sweep, track, view
 
@@ -103,12 +104,9 @@ def _run(args) -> int:
                else "interrupted")
         _say(name, how)
         return exit_code(exc)
-    except ValueError as exc:  # ConfigError, DataError and the laws' ParameterError
-        _say(name, f"error: {exc}")
-        return EXIT_REFUSED
-    except PamsimError as exc:  # the run kinds: PhysicsError, FMUError, FMUBuildError...
-        _say(name, f"error: {exc}")
-        return EXIT_FAILED
+    except (PamsimError, ParameterError, MeasurementError) as exc:
+        _say(name, f"error: {exc}")  # input: ConfigError, DataError, the laws' ParameterError
+        return EXIT_REFUSED if is_input_error(exc) else EXIT_FAILED  # else PhysicsError...
     except ImportError as exc:  # a package pamsim needs is missing or broken
         _say(name, f"error: {exc}: pamsim's installation is incomplete; reinstall it "
                    f"(pip install --force-reinstall pamsim) and see `pamsim doctor`")

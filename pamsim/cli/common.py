@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -11,15 +12,16 @@ from typing import Any
 from ..checks import output_dir, output_file
 from ..errors import ConfigError
 from ..identification.data import RECORD_OPTIONS, option_default
-from ..jsonio import dumps
 from ..laws import CONTROLLER_FORMS, GAIN_SETS, LAW_NAMES, controller_options
 from ..plant.params_file import load_params
 from ..recording.files import RerunOptions, check_recording_enabled
+from .jsonio import dumps
 
 __all__ = ["add_rerun_args", "rerun_options", "check_rerun", "need_display",
            "add_controller_arg", "add_gains_arg", "add_controller_options", "controller_choice",
            "add_plant_params_arg", "plant_params", "print_json", "given_flags", "listed",
-           "Once", "add_record_options", "record_columns", "options_of"]
+           "Once", "add_record_options", "record_columns", "options_of", "finite_float",
+           "nonnegative_int"]
 
 
 def add_rerun_args(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
@@ -172,3 +174,24 @@ def record_columns(args: argparse.Namespace) -> dict:
     """The record options given on the command line, as keywords of the readers."""
     return {k: getattr(args, k) for k in RECORD_OPTIONS if getattr(args, k) is not None}
 
+
+def finite_float(text: str) -> float:
+    """An argparse ``type``: a finite number (``nan`` and ``inf`` are refused)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return x
+
+
+def nonnegative_int(text: str) -> int:
+    """An argparse ``type``: a whole number >= 0 (a seed, a count)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return n

@@ -21,14 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..checks import (
-    IMAGE_SUFFIXES,
-    check_workers,
-    finite_float,
-    input_file,
-    nonnegative_int,
-    output_file,
-)
+from ..checks import IMAGE_SUFFIXES, check_workers, input_file, output_file
 from ..errors import ConfigError
 from ..identification.plausible import model_warnings
 from ..identification.report import plot_fits, table2_markdown, text_table
@@ -39,8 +32,10 @@ from ..progress import bar
 from .common import (
     add_plant_params_arg,
     add_record_options,
+    finite_float,
     given_flags,
     listed,
+    nonnegative_int,
     options_of,
     plant_params,
     print_json,

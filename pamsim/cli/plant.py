@@ -7,11 +7,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checks import check_workers, finite_float, input_file, output_file
+from ..calibration import fit_plant_data
+from ..calibration.data_fit import DEFAULT_WORKERS
+from ..checks import check_workers, input_file, output_file
 from ..docblocks import replace_block
 from ..errors import ConfigError
 from ..identification.data import RECORD_OPTIONS
-from ..identification.estimator import fit_sopdt
 from ..plant.calibration import (
     CAL_START,
     EVIDENCE_BLOCK,
@@ -28,11 +29,11 @@ from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED
 from ..plant.params import PlantParams
 from ..plant.params_file import save_params
-from ..plant.record_fit import check_records, fit_records, load_record, simulate
 from ..progress import bar
 from .common import (
     add_plant_params_arg,
     add_record_options,
+    finite_float,
     given_flags,
     listed,
     plant_params,
@@ -46,7 +47,6 @@ __all__ = ["register", "run_fit"]
 _EVALUATIONS = 300 + 6 + 60
 #: Defaults of ``pamsim plant fit``.
 DEFAULT_OUT = Path("plant-params.toml")
-DEFAULT_WORKERS = 2
 
 
 def _print(rows, args, doc_extra: dict) -> None:
@@ -71,44 +71,24 @@ def _fit(args, base: PlantParams | None) -> PlantParams:
         return rounded(calibrate(base, start=start, seed=args.seed, progress=progress))
 
 
-def _model_figures(u_or_record, y, ts) -> dict:
-    m = fit_sopdt(u_or_record, y, ts).model
-    return {"d": m.d, "dc_gain": m.dc_gain, "wn": m.wn, "zeta": m.zeta}
-
-
 def _fit_data(args, base: PlantParams | None) -> int:
     """``--data``: the plant fitted to recorded experiments."""
-    columns = record_columns(args)
-    records = [load_record(path, load_kg=args.load or 0.0, **columns) for path in args.data]
-    check_records(records, ts=records[0].ts)
-    print(f"pamsim plant fit: {len(records)} record(s), {sum(r.n for r in records)} samples",
-          file=sys.stderr)
-    result = fit_records(records, base, workers=args.workers or DEFAULT_WORKERS,
-                         progress=lambda msg: print(f"pamsim plant fit: {msg}", file=sys.stderr))
-    written = save_params(result.params, args.out,
-                          keys=[*(f[0] for f in FITTED), "transport_delay_s"],
-                          header=f"written by pamsim plant fit --data "
-                                 f"({', '.join(r.name for r in records)})")
-    rows = []
-    for r in records:
-        recorded = (_model_figures(r.u, r.y, r.ts) if r.u is not None else None)
-        plant = (_model_figures(r.u, simulate(result.params, r), r.ts)
-                 if r.u is not None else None)
-        rows.append({"record": r.name, "rms_deg": result.rms_deg[r.name],
-                     "recorded_model": recorded, "plant_model": plant})
-    doc = {"fitted": fitted_values(result.params), "records": rows, "written": str(written)}
+    doc = fit_plant_data(args.data, args.out, base=base, load_kg=args.load or 0.0,
+                         workers=args.workers or DEFAULT_WORKERS,
+                         progress=lambda msg: print(f"pamsim plant fit: {msg}", file=sys.stderr),
+                         **record_columns(args))
     if args.json:
         print_json(doc)
-    else:
-        for row in rows:
-            line = f"{row['record']:<24} rms {row['rms_deg']:.3f} deg"
-            if row["recorded_model"]:
-                a, b = row["recorded_model"], row["plant_model"]
-                line += (f"  record: d {a['d']}, dc {a['dc_gain']:.1f}, wn {a['wn']:.2f}, "
-                         f"zeta {a['zeta']:.3f}  plant: d {b['d']}, dc {b['dc_gain']:.1f}, "
-                         f"wn {b['wn']:.2f}, zeta {b['zeta']:.3f}")
-            print(line)
-        print(f"pamsim plant fit: wrote {written}", file=sys.stderr)
+        return 0
+    for row in doc["records"]:
+        line = f"{row['record']:<24} rms {row['rms_deg']:.3f} deg"
+        if row["recorded_model"]:
+            a, b = row["recorded_model"], row["plant_model"]
+            line += (f"  record: d {a['d']}, dc {a['dc_gain']:.1f}, wn {a['wn']:.2f}, "
+                     f"zeta {a['zeta']:.3f}  plant: d {b['d']}, dc {b['dc_gain']:.1f}, "
+                     f"wn {b['wn']:.2f}, zeta {b['zeta']:.3f}")
+        print(line)
+    print(f"pamsim plant fit: wrote {doc['written']}", file=sys.stderr)
     return 0
 
 

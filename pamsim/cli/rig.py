@@ -8,22 +8,14 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ..checks import check_run_length, finite_float, input_file, output_file
-from ..errors import ConfigError, PamsimError
-from ..loop import partial_record
-from ..metrics import mte, rmste
+from ..checks import check_run_length, input_file, output_file
+from ..errors import ConfigError
+from ..loop import partial_plant, partial_record
 from ..outputs import mark
 from ..rig.config import load_config, write_calibration
 from ..rig.daq import DriverMissing, NIDaqIO
-from ..rig.runner import (
-    DEFAULT_CALIBRATION_SAMPLES,
-    DRY_PLANTS,
-    EXIT_SAFETY_STOP,
-    build_controller,
-    build_dry_io,
-    calibrate,
-    run_rig,
-)
+from ..rig.runner import DEFAULT_CALIBRATION_SAMPLES, DRY_PLANTS, EXIT_SAFETY_STOP, calibrate
+from ..rig.session import RIG_STEP_TIMEOUT_S, DryRun, run_on_rig
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from .common import (
     add_controller_arg,
@@ -31,96 +23,64 @@ from .common import (
     add_rerun_args,
     check_rerun,
     controller_choice,
+    finite_float,
     plant_params,
     rerun_options,
 )
 
 __all__ = ["register", "run", "run_calibrate", "RIG_STEP_TIMEOUT_S"]
 
-#: How long one step of a user's controller may take on the rig (or a dry run) before
-#: the run is ended and vented [s]: the valves hold their last command at most this
-#: long. A step takes microseconds; half a second also covers a loaded machine.
-RIG_STEP_TIMEOUT_S = 0.5
+
+def _ask_go(cfg) -> bool:
+    """The operator's go before the valves pressurise (the DAQ is open, the valves held
+    at the safe state)."""
+    try:
+        answer = input(f"The valves will pressurise (P0 = {cfg.safety.p0_mpa} MPa, up "
+                       f"to {cfg.safety.p_max_mpa} MPa). Type 'go' to start: ")
+    except EOFError:
+        raise ConfigError("no answer to 'Type go to start' (standard input is closed); "
+                          "give --yes to start without the prompt") from None
+    return answer.strip().lower() == "go"
 
 
-class RigFailure(PamsimError, RuntimeError):
-    """NI-DAQmx failed while the rig was running (a run that started and failed)."""
-
-
-def _open_daq(cfg, nidaqmx_module=None):
-    return NIDaqIO(cfg, nidaqmx_module=nidaqmx_module)
-
-
-def _is_daq_error(exc: BaseException) -> bool:
-    return type(exc).__module__.split(".")[0] == "nidaqmx"
-
-
-def _real_target(args, cfg):
-    """The DAQ for a real run, after the checks and the operator's go."""
-    if not cfg.calibration.calibrated:
-        raise ConfigError(f"{cfg.source}: the potentiometer is not calibrated; run "
-                          f"'pamsim rig calibrate --config {cfg.source}' first")
-    # the driver and the channels first (the valves held at the safe state), so that a
-    # missing driver is said before the operator is asked
-    base = _open_daq(cfg)
-    if not args.yes:
-        try:
-            answer = input(f"The valves will pressurise (P0 = {cfg.safety.p0_mpa} MPa, up "
-                           f"to {cfg.safety.p_max_mpa} MPa). Type 'go' to start: ")
-        except EOFError:
-            base.close()
-            raise ConfigError("no answer to 'Type go to start' (standard input is closed); "
-                              "give --yes to start without the prompt") from None
-        except BaseException:
-            base.close()
-            raise
-        if answer.strip().lower() != "go":
-            base.close()
-            return None, ""
-    note = f"; {base.pacing_note}" if base.pacing_note else ""
-    return base, f"rig ({base.pacing} pacing{note})"
-
-
-def _record_rerun(args, base, record, reason: str | None) -> None:
+def _record_rerun(args, plant, record, reason: str | None) -> None:
     """``--rerun`` of what ran: the whole run, or the periods before a stop (partial)."""
     if record is None or not len(record):
         return
-    plant = getattr(getattr(base, "io", base), "plant", None)
     written = rerun_options(args).log(record, plant=plant, scenario=args.scenario)
     if args.rerun is not None and written is not None:
         mark(args.rerun, reason, record)
         print(f"rerun: {args.rerun}{' (partial)' if reason else ''}")
 
 
-def _keep_partial(args, base, exc: BaseException) -> None:
+def _keep_partial(args, exc: BaseException) -> None:
     partial = partial_record(exc)
     if partial is None:
         return
     try:
-        _record_rerun(args, base, partial, partial.meta.get("stop_reason", "stopped"))
+        _record_rerun(args, partial_plant(exc), partial,
+                      partial.meta.get("stop_reason", "stopped"))
     except OSError as err:
         print(f"pamsim rig run: the partial recording could not be written: "
               f"{err.strerror or err} ({err.filename})", file=sys.stderr)
 
 
-def _report(args, cfg, base, record, safety, stop, log_path) -> int:
-    for problem in safety.vent_errors + list(getattr(base, "close_errors", [])):
+def _report(args, result) -> int:
+    for problem in result.warnings:
         print(f"pamsim rig run: WARNING: {problem}; check the valves by hand", file=sys.stderr)
-    stats = getattr(base, "timing_stats", None)
-    if stats is not None and stats.n:
-        t = stats.as_dict()
+    t = result.timing
+    if t is not None:
         print(f"timing: {t['periods']} periods, {t['overruns']} overruns, late mean "
               f"{t['mean_late_ms']:.3f} ms, max {t['max_late_ms']:.3f} ms")
-    if log_path is not None:
-        print(f"log: {log_path}")
-    if stop is not None:
-        _record_rerun(args, base, record, f"SafetyStop: {stop}")
-        print(f"pamsim rig run: SAFETY STOP (vented to '{cfg.safety.safe_state}'): {stop}",
-              file=sys.stderr)
+    if result.log_path is not None:
+        print(f"log: {result.log_path}")
+    if result.stop is not None:
+        _record_rerun(args, result.plant, result.record, f"SafetyStop: {result.stop}")
+        print(f"pamsim rig run: SAFETY STOP (vented to '{result.safe_state}'): "
+              f"{result.stop}", file=sys.stderr)
         return EXIT_SAFETY_STOP
-    print(f"RMSTE {rmste(record['ref_deg'], record['y_deg']):.3f} deg, "
-          f"MTE {mte(record['ref_deg'], record['y_deg']):.3f} deg")
-    _record_rerun(args, base, record, None)
+    print(f"RMSTE {result.rmste_deg:.3f} deg, MTE {result.mte_deg:.3f} deg")
+    _record_rerun(args, result.plant, result.record, None)
     return 0
 
 
@@ -161,47 +121,29 @@ def run(args: argparse.Namespace) -> int:
     cycles = DEFAULT_CYCLES if args.cycles is None else args.cycles
     if cycles < 1:
         raise ConfigError(f"--cycles must be >= 1, got {cycles!r}")
-    n_steps = traj.steps(cfg.ts, cycles)
-    check_run_length(n_steps, cfg.ts, f"--cycles {cycles} of {traj.name}")
+    check_run_length(traj.steps(cfg.ts, cycles), cfg.ts, f"--cycles {cycles} of {traj.name}")
     _check_flags(args)
     log_path = _log_path(args)
     check_rerun(args)
     params, fmu_map = controller_choice(args)
-    controller = build_controller(args.controller, cfg, params, fmu_map, traj.period_s,
-                                  step_timeout_s=args.step_timeout or RIG_STEP_TIMEOUT_S)
+    dry = (DryRun(args.plant, plant_params(args), pacing=not args.no_pacing) if args.dry_run
+           else None)
     try:
-        if args.dry_run:
-            base = build_dry_io(cfg, args.plant, pacing=not args.no_pacing,
-                                params=plant_params(args))
-            target = f"dry run on {getattr(getattr(base, 'io', base), 'plant_name', 'plant')}"
-        else:
-            try:
-                base, target = _real_target(args, cfg)
-            except DriverMissing as exc:
-                raise DriverMissing(f"{exc}; or use --dry-run to run on the simulated "
-                                    f"plant") from None
-            if base is None:
-                print("pamsim rig run: not started", file=sys.stderr)
-                return 1
-        meta = {"controller": args.controller, "dry_run": bool(args.dry_run),
-                "target": target}
-        print(f"pamsim rig run: {args.controller} on {traj.name}, {cycles} cycle(s), "
-              f"{n_steps} periods of {1e3 * cfg.ts:g} ms, {target}")
-        try:
-            record, safety, stop = run_rig(cfg, traj, controller, base, n_steps, log_path,
-                                           meta)
-        except BaseException as exc:  # vented already: keep what ran, say the vent
-            _keep_partial(args, base, exc)
-            if _is_daq_error(exc):
-                raise RigFailure(f"NI-DAQmx failed during the run: {exc}; the valves were "
-                                 f"vented to '{cfg.safety.safe_state}'") from None
-            if isinstance(exc, PamsimError) and not isinstance(exc, ValueError):
-                raise RigFailure(f"{exc}; the valves were vented to "
-                                 f"'{cfg.safety.safe_state}'") from None
-            raise
-    finally:
-        controller.close()
-    return _report(args, cfg, base, record, safety, stop, log_path)
+        result = run_on_rig(cfg, args.scenario, args.controller, params=params,
+                            fmu_map=fmu_map, cycles=cycles, dry_run=dry, log_path=log_path,
+                            step_timeout_s=args.step_timeout or RIG_STEP_TIMEOUT_S,
+                            confirm=None if args.yes else _ask_go,
+                            on_start=lambda text: print(f"pamsim rig run: {text}"))
+    except DriverMissing as exc:
+        raise DriverMissing(f"{exc}; or use --dry-run to run on the simulated "
+                            f"plant") from None
+    except BaseException as exc:  # vented already: keep what ran
+        _keep_partial(args, exc)
+        raise
+    if result is None:
+        print("pamsim rig run: not started", file=sys.stderr)
+        return 1
+    return _report(args, result)
 
 
 def run_calibrate(args: argparse.Namespace, nidaqmx_module=None) -> int:
@@ -212,7 +154,7 @@ def run_calibrate(args: argparse.Namespace, nidaqmx_module=None) -> int:
                           f"calibration angles must differ")
     if args.samples < 1:
         raise ConfigError(f"--samples must be >= 1, got {args.samples!r}")
-    io = _open_daq(cfg, nidaqmx_module)
+    io = NIDaqIO(cfg, nidaqmx_module=nidaqmx_module)
     print(f"pamsim rig calibrate: valves held at the safe state "
           f"('{cfg.safety.safe_state}') while you move the joint")
     try:

@@ -8,56 +8,23 @@ import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import check_workers, finite_float, input_file, output_dir
+from ..checks import check_workers, input_file, output_dir
 from ..docblocks import read_block
 from ..errors import ConfigError
 from ..locks import FolderLock
-from ..sweeps.executors import EXECUTORS, StudyResult, run_study
+from ..sweeps.executors import EXECUTORS, read_sweep, run_study
 from ..sweeps.plan import CONFIRM_POINTS, MIN_TIMEOUT_S, TIMEOUT_FACTOR, check_plan, plan
 from ..sweeps.points import expand
 from ..sweeps.report import REPORT_BLOCK, md_table, write_report
 from ..sweeps.runner import FAILED_STATUSES, check_controllers
 from ..sweeps.spec import load_spec
-from ..sweeps.store import POINTS_FILE, parse_row, read_store
-from .common import add_plant_params_arg, plant_params
+from .common import add_plant_params_arg, finite_float, plant_params
 
 __all__ = ["register", "run"]
 
 
 def _say(msg: str) -> None:
     print(f"pamsim sweep: {msg}", file=sys.stderr)
-
-
-def _report_rows(study, out: Path, params) -> StudyResult:
-    """The rows of ``out/points.csv`` of this study's points, one per point in point
-    order (``--report-only``); damaged lines and points not run yet are said."""
-    path = out / POINTS_FILE
-    if not path.is_file():
-        raise ConfigError(f"--report-only: no {path} to report on; run the study first "
-                          f"(without --report-only)")
-    header, stored, problems = read_store(path)
-    if header != study.columns():
-        raise ConfigError(f"--report-only: {path} is not a points file of this study (its "
-                          f"columns differ); run the study")
-    for problem in problems:
-        _say(f"warning: {problem}; its point is left out until the study runs again")
-    rows, missing = [], []
-    for p in expand(study, base_params=params):
-        if p.key in stored:
-            r = parse_row(stored[p.key])
-            r["index"] = p.index
-            rows.append(r)
-        else:
-            missing.append(p.index)
-    if not rows:
-        raise ConfigError(f"--report-only: {path} has no point of this study (its points "
-                          f"are of another study or of other sources); run the study")
-    if missing:
-        _say(f"warning: {len(missing)} of {len(rows) + len(missing)} points are not in "
-             f"{path} (point {', '.join(map(str, missing[:5]))}"
-             f"{', ...' if len(missing) > 5 else ''}); the report covers the "
-             f"{len(rows)} that are: run the study to complete it")
-    return StudyResult(rows, 0, len(rows), path)
 
 
 def _failures(rows) -> int:
@@ -116,7 +83,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_locked(args, study, out: Path, params, size) -> int:
     if args.report_only:
-        result = _report_rows(study, out, params)
+        try:
+            result = read_sweep(study, out, base_params=params, progress=_say)
+        except ConfigError as exc:
+            raise ConfigError(f"--report-only: {exc}") from None
     else:
         _say(f"planned: {size.line()}")
         result = run_study(study, out, executor=args.executor, workers=args.workers,

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checks import IMAGE_SUFFIXES, finite_float, nonnegative_int, output_file
+from ..checks import IMAGE_SUFFIXES, output_file
 from ..errors import ConfigError
 from ..isolation import DEFAULT_STEP_TIMEOUT_S
 from ..loop import partial_plant, partial_record
@@ -22,6 +22,8 @@ from .common import (
     add_rerun_args,
     check_rerun,
     controller_choice,
+    finite_float,
+    nonnegative_int,
     plant_params,
     print_json,
     rerun_options,

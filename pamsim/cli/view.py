@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..checks import finite_float, output_file
+from ..checks import output_file
 from ..errors import ConfigError
 from ..recording.files import plot_recording
 from ..recording.viewer import open_viewer, recording_files, screenshot, viewer_command
-from .common import need_display
+from .common import finite_float, need_display
 
 __all__ = ["register", "run"]
 

@@ -290,10 +290,15 @@ def plot_recording(path: str | Path, out_png: str | Path, *, title: str | None =
 
 @dataclass(frozen=True)
 class RerunOptions:
-    """What ``--rerun`` and ``--rerun-spawn`` asked for.
+    """Where a run's recording goes: a file or a folder, and a live viewer or not.
 
-    ``path`` is one ``.rrd`` file, or a folder for commands that make many runs
-    (then each run goes to :func:`recording_path` inside it).
+    Parameters
+    ----------
+    path : Path, optional
+        One ``.rrd`` file, or a folder for many runs (each run then goes to
+        :func:`recording_path` inside it).
+    spawn : bool
+        Also stream the recording to a viewer of its own.
     """
 
     path: Path | None = None
@@ -301,6 +306,7 @@ class RerunOptions:
 
     @property
     def enabled(self) -> bool:
+        """A recording is asked for (a path, a viewer or both)."""
         return self.path is not None or self.spawn
 
     def target(self, *, scenario: str | None = None, load_kg: float | None = None,
@@ -311,8 +317,8 @@ class RerunOptions:
         if self.path.suffix == ".rrd":
             return self.path
         if scenario is None or load_kg is None or controller is None:
-            raise ConfigError(f"--rerun {str(self.path)!r} is a folder: the run needs "
-                              "scenario, load and controller to name its file")
+            raise ConfigError(f"the recordings' folder {str(self.path)!r} names a file by the "
+                              f"run's scenario, load and controller; give all three")
         return recording_path(self.path, scenario, load_kg, controller)
 
     def log(self, record: RunRecord, *, plant=None, scenario: str | None = None,

@@ -26,7 +26,8 @@ from .clock import PacedIO, SoftwareClock
 from .logger import CsvLogger
 from .safety import GuardedController, SafetyLayer
 
-__all__ = ["build_controller", "build_dry_io", "calibrate", "run_rig", "EXIT_SAFETY_STOP",
+__all__ = ["build_controller", "build_dry_io", "dry_plant", "calibrate", "run_rig",
+           "EXIT_SAFETY_STOP",
            "MIN_CALIBRATION_DV", "DEFAULT_CALIBRATION_SAMPLES", "DRY_PLANTS"]
 
 #: Exit code of a run the safety layer stopped.
@@ -63,20 +64,24 @@ def build_controller(spec: str, cfg, params: dict | None = None, fmu_map=None,
                       step_timeout_s=step_timeout_s, valve_max_mpa=cfg.safety.p_max_mpa)
 
 
-def build_dry_io(cfg, plant: str = "auto", pacing: bool = True, params=None):
-    """The simulated plant behind the loop protocol, paced like the rig unless told not to.
-
-    ``params`` (:class:`~pamsim.plant.PlantParams`) sets the physics plant's parameters."""
+def dry_plant(cfg, plant: str = "auto", params=None):
+    """The simulated plant of a dry run: the MuJoCo plant at the config's P0 and ``ts``
+    (``"auto"``, ``"physics"``; ``params``, a :class:`~pamsim.plant.PlantParams`, sets
+    its parameters) or the config's design model (``"linear"``)."""
     if plant not in DRY_PLANTS:
         raise ConfigError(f"unknown dry-run plant {plant!r}; expected {', '.join(DRY_PLANTS)}")
     if plant in ("auto", "physics"):
-        sim = Plant(p0_mpa=cfg.safety.p0_mpa, ts=cfg.ts, params=params)
-    else:
-        sim = LinearPlant(cfg.model)
-    io = SimIO(sim)
-    io.plant_name = type(sim).__name__
+        return Plant(p0_mpa=cfg.safety.p0_mpa, ts=cfg.ts, params=params)
+    return LinearPlant(cfg.model)
+
+
+def build_dry_io(cfg, plant="auto", pacing: bool = True, params=None):
+    """A simulated plant behind the loop protocol, paced like the rig unless told not to.
+
+    ``plant`` is a plant, or the name of one for :func:`dry_plant` (with ``params``)."""
+    io = SimIO(dry_plant(cfg, plant, params) if isinstance(plant, str) else plant)
     if pacing:
-        io = PacedIO(io, SoftwareClock(cfg.ts, cfg.loop.overrun_tolerance_s))
+        return PacedIO(io, SoftwareClock(cfg.ts, cfg.loop.overrun_tolerance_s))
     return io
 
 

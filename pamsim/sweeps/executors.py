@@ -30,9 +30,9 @@ from .runner import (
     say_native,
 )
 from .spec import Study, load_spec
-from .store import POINTS_FILE, PointLog, fmt_cell, rows_in_order
+from .store import POINTS_FILE, PointLog, fmt_cell, read_store, rows_in_order
 
-__all__ = ["StudyResult", "run_study", "EXECUTORS"]
+__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS"]
 
 #: Where points run.
 EXECUTORS = ("local", "dask", "serial")
@@ -250,3 +250,50 @@ def _record(stream, log: PointLog, done: dict, n: int, label: str, bar_enabled: 
                     f"{row['status'].replace('_', ' ')}: {row['error']}")
             pbar.update(1)
     say(f"{n} point(s) run in {time.perf_counter() - t0:.0f} s")
+
+
+def read_sweep(study: Study | str | Path, out, *, base_params=None,
+                progress: Callable[[str], None] | None = None) -> StudyResult:
+    """The rows ``out/points.csv`` holds of the study's points, running none (a report of
+    what ran so far).
+
+    Parameters
+    ----------
+    study : Study or path
+        A validated study, or the path of its TOML spec.
+    out : path
+        The study's folder.
+    base_params : PlantParams, optional
+        The MuJoCo plant the points were run on (part of each point's key).
+    progress : callable, optional
+        ``progress(message)`` for damaged lines and points not run yet.
+
+    Returns
+    -------
+    StudyResult
+        One row per point found, in point order (none computed); a ConfigError when the
+        folder has no points file, or none of this study's points.
+    """
+    if not isinstance(study, Study):
+        study = load_spec(study)
+    say = progress or (lambda message: None)
+    path = Path(out) / POINTS_FILE
+    if not path.is_file():
+        raise ConfigError(f"no {path} to report on; run the study first")
+    header, stored, problems = read_store(path)
+    if header != study.columns():
+        raise ConfigError(f"{path} is not a points file of this study (its columns "
+                          f"differ); run the study")
+    for problem in problems:
+        say(f"warning: {problem}; its point is left out until the study runs again")
+    rows, missing = rows_in_order(expand(study, base_params=base_params), stored)
+    if not rows:
+        raise ConfigError(f"{path} has no point of this study (its points are of another "
+                          f"study or of other sources); run the study")
+    if missing:
+        say(f"warning: {len(missing)} of {len(rows) + len(missing)} points are not in "
+            f"{path} (point {', '.join(map(str, missing[:5]))}"
+            f"{', ...' if len(missing) > 5 else ''}); the report covers the "
+            f"{len(rows)} that are: run the study to complete it")
+    return StudyResult(rows, 0, len(rows), path)
+
