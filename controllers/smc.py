@@ -304,12 +304,8 @@ class DSMC(_SlidingMode):
 
     Attributes
     ----------
-    preview : int
-        Samples ahead the reference is needed: ``d + 1``, 1 in the paper's variant.
-    ts : float
-        Sample time of the design model [s].
-    last : StepInfo or None
-        The internals of the last :meth:`step` (None before the first).
+    preview, ts, last :
+        As :class:`DFISMC`'s.
 
     Examples
     --------

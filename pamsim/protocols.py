@@ -199,34 +199,10 @@ class _Actuator(ActuatorIO):
 def as_controller(obj) -> Controller:
     """``obj`` as a :class:`Controller`: itself when it is one, else a wrapper that gives
     it the optional members it lacks (``obj`` needs ``preview``, ``ts``, ``step`` and
-    ``reset``).
-
-    Parameters
-    ----------
-    obj : object
-        The controller.
-
-    Returns
-    -------
-    Controller
-        ``obj``, or ``obj`` wrapped.
-    """
+    ``reset``)."""
     return obj if isinstance(obj, Controller) else _Controller(obj)
 
 
 def as_actuator(obj) -> ActuatorIO:
-    """``obj`` as an :class:`ActuatorIO`: itself when it is one, else a wrapper that gives
-    it the optional members it lacks (``obj`` needs ``ts``, ``read``, ``write`` and
-    ``close``).
-
-    Parameters
-    ----------
-    obj : object
-        The actuator.
-
-    Returns
-    -------
-    ActuatorIO
-        ``obj``, or ``obj`` wrapped.
-    """
+    """As :func:`as_controller`, for an actuator (``ts``, ``read``, ``write``, ``close``)."""
     return obj if isinstance(obj, ActuatorIO) else _Actuator(obj)

@@ -17,13 +17,9 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
-import zipfile
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..outputs import replacing
-from ..resources import fmu_source_dir
 from .description import (
     HEADERS,
     SOURCES,
@@ -35,11 +31,12 @@ from .description import (
     variable_table,
 )
 from .platforms import EXTENSIONS, FOLDERS, MINGW, FMUBuildError, choose_platforms
+from .staging import staged, zip_fmu
 
 __all__ = ["build_fmu", "FMUBuildError", "fmi_include_dir", "exported_functions",
            "find_compiler", "compile_jobs", "check_exports_elf", "check_exports_pe", "zip_fmu",
-           "platform_dir", "platforms_arg", "compile_binaries", "CFLAGS", "WIN64_FLAGS",
-           "MINGW"]
+           "platform_dir", "platforms_arg", "compile_binaries", "compile_checked", "CFLAGS",
+           "WIN64_FLAGS", "MINGW"]
 
 #: Flags for every build: C99, all warnings, no fused multiply-add (the core must round
 #: like the Python reference), only the FMI functions exported.
@@ -180,30 +177,17 @@ def build_fmu(out_dir, controller: str = "dfismc", fmi_version: int = 2, *,
         raise FMUBuildError(f"the build runs on Linux (linux64 binaries), not {sys.platform}")
     targets = platforms_arg(platforms, win64)
     table = variable_table()
-    source = fmu_source_dir()
     token = instantiation_token(table, controller)
     ident = table.MODEL_NAMES[controller]
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"pamsim-{ident}-") as tmp:
-        root = Path(tmp) / "fmu"
-        src = root / "sources"
-        src.mkdir(parents=True)
-        for name in (*SOURCES[version], *HEADERS):
-            shutil.copy2(source / name, src / name)
-        (src / "config.h").write_text(config_header(controller, table, token))
+    with staged(out_dir, f"{ident}.fmu") as stage:
+        stage.copy_sources((*SOURCES[version], *HEADERS))
+        stage.write("sources/config.h", config_header(controller, table, token))
         if version == 3:
-            (src / "buildDescription.xml").write_text(build_description(controller, table))
-        (root / "modelDescription.xml").write_text(
-            model_description(controller, version, table, token))
-        doc = root / "documentation"
-        doc.mkdir()
-        readme = source / "README.md"
-        if readme.is_file():
-            shutil.copy2(readme, doc / "README.md")
-        compile_binaries(root, SOURCES[version], version, ident, targets, log)
-        target = zip_fmu(root, out_dir, ident)
-    return target
+            stage.write("sources/buildDescription.xml", build_description(controller, table))
+        stage.write("modelDescription.xml", model_description(controller, version, table, token))
+        stage.readme()
+        compile_binaries(stage.root, SOURCES[version], version, ident, targets, log)
+    return stage.result
 
 
 def compile_binaries(root: Path, sources, fmi_version: int, ident: str, targets,
@@ -218,6 +202,11 @@ def compile_binaries(root: Path, sources, fmi_version: int, ident: str, targets,
             jobs.append((find_compiler(), src, sources, lib, ("-fPIC",)))
         else:
             jobs.append((MINGW, src, sources, lib, WIN64_FLAGS))
+    compile_checked(jobs, fmi_version, log)
+
+
+def compile_checked(jobs, fmi_version: int, log: list | None = None) -> None:
+    """:func:`compile_jobs`, then every binary's exports checked (ELF or PE)."""
     compile_jobs(jobs, log)
     for job in jobs:
         lib = job[3]
@@ -230,12 +219,3 @@ def platform_dir(root: Path, fmi_version: int, platform: str = "linux64") -> Pat
     path.mkdir(parents=True, exist_ok=True)
     return path
 
-
-def zip_fmu(root: Path, out_dir: Path, ident: str) -> Path:
-    """Zip the tree ``root`` into ``out_dir/<ident>.fmu`` (written whole, then renamed)."""
-    target = out_dir / f"{ident}.fmu"
-    with replacing(target) as tmp_zip, zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as zf:
-        for path in sorted(root.rglob("*")):
-            if path.is_file():
-                zf.write(path, path.relative_to(root).as_posix())
-    return target

@@ -11,13 +11,13 @@ dead time, period and load, with the start values of the parameter set asked for
 from __future__ import annotations
 
 import json
-import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 
 from .. import __version__
 from ..units import DEG, MPA
+from .archive import check_fmu
+from .staging import staged
 from .system import CONNECTIONS, OUTPUTS, SYSTEM, parameter_set
 
 __all__ = ["write_container", "CONTAINER_TYPES"]
@@ -43,18 +43,11 @@ def _variable(name: str, causality: str, kind: str, start=None, unit=None, descr
 
 def _fix_types(path: Path) -> None:
     """FMPy 0.3.32 writes FMI 2 type names (Real, Integer, Enumeration) into
-    container.json, which its runner does not know: name them as it expects."""
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        for item in src.infolist():
-            data = src.read(item.filename)
-            if item.filename == "resources/container.json":
-                config = json.loads(data)
-                for entry in (*config["connections"], *config["variables"]):
-                    entry["variableType"] = CONTAINER_TYPES[entry["variableType"]]
-                data = json.dumps(config, indent=2).encode()
-            dst.writestr(item, data)
-    tmp.replace(path)
+    container.json (``path``), which its runner does not know: name them as it expects."""
+    config = json.loads(path.read_text())
+    for entry in (*config["connections"], *config["variables"]):
+        entry["variableType"] = CONTAINER_TYPES[entry["variableType"]]
+    path.write_text(json.dumps(config, indent=2))
 
 
 def _mappings(comps: dict, var: dict, ident: str, version: int, params: dict):
@@ -112,7 +105,6 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
                     load_kg: float = 0.0, exchange: str = "gauss-seidel") -> Path:
     """``out_dir/PAMLoop.fmu`` of ``fmus`` (as :func:`pamsim.fmi.system.write_ssp`), its
     parameters starting at the set of ``scenario_id``, ``load_kg`` and ``exchange``."""
-    from fmpy import read_model_description  # heavy: kept off the import path
     from fmpy.container_fmu.cli import create_container_fmu  # heavy: kept off the import path
     from fmpy.container_fmu.config import (  # heavy: kept off the import path
         Component,
@@ -121,7 +113,7 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
     )
 
     ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
-    mds = {name: read_model_description(str(path)) for name, path in fmus.items()}
+    mds = {name: check_fmu(path).md for name, path in fmus.items()}
     version = mds[ident].fmiMajorVersion
     comps = {name: Component(name=name, filename=Path(path), modelDescription=mds[name])
              for name, path in fmus.items()}
@@ -139,14 +131,8 @@ def write_container(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz",
     config = Configuration(parallelDoStep=False, modelDescription=md,
                            components=list(comps.values()), connections=connections,
                            variableMappings=mappings)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{SYSTEM}.fmu"
-    with tempfile.TemporaryDirectory(prefix="pamsim-container-") as tmp:
-        stage = Path(tmp) / "stage"
-        stage.mkdir()
-        built = Path(tmp) / f"{SYSTEM}.fmu"
-        create_container_fmu(config, stage, built)
-        _fix_types(built)
-        built.replace(target)
-    return target
+    with staged(out_dir, f"{SYSTEM}.fmu") as stage:
+        # FMPy lays the container out in the stage (and zips a copy of its own, unused)
+        create_container_fmu(config, stage.root, stage.scratch / f"fmpy-{SYSTEM}.fmu")
+        _fix_types(stage.root / "resources" / "container.json")
+    return stage.result

@@ -18,16 +18,14 @@ inputs are set, ``doStep(t_k, ts)`` is called, and the output after it is u_k
 from __future__ import annotations
 
 import math
-import shutil
 import warnings
-import weakref
-import zipfile
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError, MeasurementError
-from .controller import FMUError, FMUInstance, fmi_call, open_slave
+from .archive import check_fmu
+from .controller import FMUInstance
+from .slave import Exchange, FMUError, Slave
 
 __all__ = ["FMUMap", "FMURemark", "MappedFMUController", "inspect_fmu", "map_problems",
            "MAP_KEYS", "REAL_TYPES"]
@@ -107,60 +105,11 @@ class FMUMap:
         return f"y={self.y},ref={self.ref},u={self.u}"
 
 
-def _fatal(path, what: str):
-    return ConfigError(f"{path}: {what}")
-
-
-def _schema_problems(path: str, md) -> list[str]:
-    """The problems of fmpy's schema validation (empty when the XML follows it)."""
-    from fmpy.model_description import (  # heavy: kept off the import path of pamsim
-        ValidationError,
-        read_model_description,
-    )
-    from fmpy.validation import (  # heavy: kept off the import path of pamsim
-        validate_model_description,
-    )
-
-    try:
-        read_model_description(path, validate=True)
-    except ValidationError as exc:
-        # fmpy stops at the schema, else reports its basic checks: those are remarks
-        basic = set(validate_model_description(md))
-        return [p for p in exc.problems if p not in basic]
-    return []
-
-
 def inspect_fmu(path) -> tuple[object, list[str]]:
-    """``(model description, remarks)`` of a controller FMU, or ConfigError if it is fatally
-    broken (module docstring)."""
-    import fmpy  # heavy: kept off the import path of pamsim
-    from fmpy.validation import validate_fmu  # heavy: kept off the import path of pamsim
-
-    path = str(path)
-    try:
-        md = fmpy.read_model_description(path, validate=False)
-    except Exception as exc:  # noqa: BLE001 - zip, XML or version errors: all fatal
-        raise _fatal(path, f"cannot read its modelDescription.xml: {exc}") from None
-    if not md.fmiVersion.startswith(("2.", "3.")):
-        raise _fatal(path, f"FMI {md.fmiVersion} is not supported; expected FMI 2 or 3")
-    schema = _schema_problems(path, md)
-    if schema:
-        more = f" (and {len(schema) - 1} more)" if len(schema) > 1 else ""
-        raise _fatal(path, f"modelDescription.xml does not follow the FMI "
-                           f"{md.fmiVersion[0]} schema: {schema[0]}{more}")
-    if md.coSimulation is None:
-        raise _fatal(path, "has no co-simulation interface (a model-exchange FMU needs a "
-                           "solver; export it for co-simulation)")
-    counts = Counter(v.name for v in md.modelVariables)  # linear in the variables
-    twice = sorted(n for n, c in counts.items() if c > 1)
-    if twice:
-        raise _fatal(path, f"variable name(s) {', '.join(twice)} used more than once")
-    plat = fmpy.platform if md.fmiVersion.startswith("2") else fmpy.platform_tuple
-    binary = f"binaries/{plat}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
-    with zipfile.ZipFile(path) as zf:
-        if binary not in zf.namelist():
-            raise _fatal(path, f"has no binary for this platform ({binary})")
-    return md, [p for p in validate_fmu(path) if p]
+    """``(model description, remarks)`` of any co-simulation FMU, or ConfigError if it is
+    fatally broken (module docstring); the checks of :func:`~.archive.check_fmu`."""
+    checked = check_fmu(path, foreign=True)
+    return checked.md, list(checked.remarks)
 
 
 def _describe(v) -> str:
@@ -234,19 +183,6 @@ def _convert(v, value):
     raise ValueError(f"{v.type} parameters cannot be set from the command line")
 
 
-def _setter(fmu, fmi_version: int, type_: str):
-    if fmi_version == 2:
-        return {"Real": fmu.setReal, "Integer": fmu.setInteger, "Enumeration": fmu.setInteger,
-                "Boolean": fmu.setBoolean, "String": fmu.setString}[type_]
-    if type_ == "Enumeration":
-        return fmu.setInt64
-    return getattr(fmu, f"set{type_}")
-
-
-def _getter(fmu, fmi_version: int, type_: str):
-    return fmu.getReal if fmi_version == 2 else getattr(fmu, f"get{type_}")
-
-
 class MappedFMUController(FMUInstance):
     """Step any co-simulation FMU once per control period through a variable map.
 
@@ -274,93 +210,65 @@ class MappedFMUController(FMUInstance):
 
     def __init__(self, fmu_path, fmu_map: FMUMap, params: dict | None = None, *,
                  ts: float) -> None:
-        import fmpy  # heavy: kept off the import path of pamsim
-
         self.fmu_path = Path(fmu_path)
         if not self.fmu_path.is_file():
             raise ConfigError(f"FMU file {str(self.fmu_path)!r} does not exist")
-        md, self.remarks = inspect_fmu(self.fmu_path)
+        md = check_fmu(self.fmu_path, foreign=True).md
         self.params = dict(params or {})
         problems = map_problems(md, fmu_map, self.params)
         if problems:
             raise ConfigError(f"{self.fmu_path}: the map does not fit the FMU: "
                               + "; ".join(problems))
+        slave = self._slave = Slave(self.fmu_path, foreign=True, label=self.fmu_path.name)
+        self.remarks, self.label = slave.remarks, slave.label
         if self.remarks:
             warnings.warn(f"{self.fmu_path}: {len(self.remarks)} non-fatal remark(s) of "
                           f"fmpy's validator, e.g. {' '.join(self.remarks[0].split())}",
                           FMURemark, stacklevel=2)
-        self.name = md.coSimulation.modelIdentifier
-        self.fmi_version = int(md.fmiVersion[0])
+        self.name = slave.name
+        self.fmi_version = slave.fmi_version
         self.map = fmu_map
         self.preview = fmu_map.preview
         self.ts = float(ts)
-        self._vars = {v.name: v for v in md.modelVariables}
-        self._values = {n: (self._vars[n], _convert(self._vars[n], value))
-                        for n, value in self.params.items()}
-        self._messages: list[str] = []
-        self._dir = fmpy.extract(str(self.fmu_path))
-        self._finalizer = weakref.finalize(self, shutil.rmtree, self._dir, True)
-        self._fmu = None
+        self._values = {n: _convert(slave.vars[n], value) for n, value in self.params.items()}
         try:
-            self._fmu, self._callbacks = open_slave(md, self._dir, self.name, self._messages)
             self._bind()
             self._initialize()
-        except Exception:
+        except BaseException:
             self.close()
             raise
 
-    def _call(self, what: str, fn, *args, error=None):
-        return fmi_call(self._messages, f"{self.fmu_path.name}", what, fn, *args, error=error)
-
     def _bind(self) -> None:
-        fmu, version = self._fmu, self.fmi_version
-        y, r, u = (self._vars[getattr(self.map, k)] for k in MAP_KEYS)
+        slave = self._slave
+        y, r, u = (slave.vars[getattr(self.map, k)] for k in MAP_KEYS)
         if y.type == r.type:
-            setter = _setter(fmu, version, y.type)
+            setter = slave.setter(y)[0]
             vrs = [y.valueReference, r.valueReference]
             self._set_inputs = lambda yv, rv: setter(vrs, [yv, rv])
         else:
-            set_y, set_r = _setter(fmu, version, y.type), _setter(fmu, version, r.type)
+            set_y, set_r = slave.setter(y)[0], slave.setter(r)[0]
             self._set_inputs = lambda yv, rv: (set_y([y.valueReference], [yv]),
                                                set_r([r.valueReference], [rv]))
-        getter = _getter(fmu, version, u.type)
+        getter = slave.getter(u)
         vr_u = [u.valueReference]
-        self._get_u = lambda: getter(vr_u)[0]
+        self._io = Exchange(slave, self.ts, self._set_inputs, lambda: getter(vr_u)[0])
 
     def _initialize(self) -> None:
-        fmu = self._fmu
-        if self.fmi_version == 2:
-            self._call("setupExperiment", fmu.setupExperiment, None, 0.0)
-        for name, (var, value) in self._values.items():
-            setter = _setter(fmu, self.fmi_version, var.type)
-            self._call(f"setting {name} = {value!r}", setter, [var.valueReference], [value],
-                       error=ConfigError)
-        if self.fmi_version == 2:
-            self._call("enterInitializationMode", fmu.enterInitializationMode)
-        else:
-            self._call("enterInitializationMode", fmu.enterInitializationMode, None, 0.0)
-        self._call("exitInitializationMode", fmu.exitInitializationMode, error=ConfigError)
-        self._n = 0
+        self._slave.initialize(self._values, error=ConfigError, set_first=True)
+        self._io.k = 0
 
     def step(self, y_deg: float, ref_ahead_deg: float) -> float:
         """One control period: set the mapped inputs, one ``doStep`` of ts, the output."""
-        if self._fmu is None:
-            raise FMUError(f"{self.fmu_path.name} is closed")
+        self._live()
         y, r = float(y_deg), float(ref_ahead_deg)
         if not (math.isfinite(y) and math.isfinite(r)):
             raise MeasurementError(f"measured angle and reference must be finite, got "
                                    f"{y_deg!r} and {ref_ahead_deg!r}")
-        self._call("setting the inputs", self._set_inputs, y, r)
-        t = self._n * self.ts
-        out = self._call(f"doStep at t = {t!r} s", self._fmu.doStep, t, self.ts)
-        if self.fmi_version == 3 and out[1]:
-            raise FMUError(f"{self.fmu_path.name}: doStep at t = {t!r} s asked to terminate "
-                           f"the simulation")
-        self._n += 1
-        u = self._call("getting the output", self._get_u)
+        u = self._io.step(y, r)
         if not math.isfinite(u):
-            raise FMUError(f"{self.fmu_path.name}: output {self.map.u} = {u!r} after the "
-                           f"doStep at t = {t!r} s; expected a finite differential pressure")
+            t = (self._io.k - 1) * self.ts
+            raise FMUError(f"{self.label}: output {self.map.u} = {u!r} after the doStep at "
+                           f"t = {t!r} s; expected a finite differential pressure")
         return float(u)
 
     def __repr__(self) -> str:

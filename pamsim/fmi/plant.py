@@ -94,12 +94,11 @@ class FMUPlant:
                           "sensor_noise": self.sensor_noise,
                           **(_plant_values(params) if params is not None else {})}
         self._names = ["y", *(_OUTPUT_OF_STATE[k] for k in STATE_KEYS)]
-        self._k = 0
         self._started = False
         self._mjb = (self._slave.unzip_dir / "resources" / _MODEL_FILE).read_bytes()
         try:
-            (self._c_in, self._set_in, self._c_out, self._get_out,
-             self._do_step) = self._slave.real_io(("dP", "tau_ext"), self._names)
+            self._io = self._slave.real_exchange(("dP", "tau_ext"), self._names, self.ts,
+                                                 input_error=ConfigError)
             self.reset()
         except Exception:
             self.close()
@@ -117,23 +116,15 @@ class FMUPlant:
             slave.reset()
         self._started = True
         slave.initialize({**self._settings, "theta0": theta0}, error=ConfigError)
-        self._k = 0
-        slave.call("getting the outputs", self._get_out)
-        return self._c_out[0]
+        self._io.k = 0
+        self._out = self._io.outputs()  # the array every step fills again
+        return self._out[0]
 
     def step(self, delta_p_mpa: float, tau_ext: float = 0.0) -> float:
         """One doStep of ``ts`` with ``dP`` [MPa] and ``tau_ext`` [N m]; measured angle [deg]."""
-        slave = self._slave
-        if slave.closed:
+        if self._slave.closed:
             raise FMUError(f"{RIG_IDENTIFIER}.fmu is closed")
-        self._c_in[0] = delta_p_mpa
-        self._c_in[1] = tau_ext
-        slave.call("setting the inputs", self._set_in, error=ConfigError)
-        t = self._k * self.ts
-        slave.call(f"doStep at t = {t!r} s", self._do_step, t, self.ts)
-        self._k += 1
-        slave.call("getting the outputs", self._get_out)
-        return self._c_out[0]
+        return self._io.step(delta_p_mpa, tau_ext)[0]
 
     def step_pressures(self, p_a_mpa: float, p_p_mpa: float, tau_ext: float = 0.0) -> float:
         """Both pressures, as :meth:`Plant.step_pressures`: the FMU takes dP, so the pair
@@ -147,17 +138,17 @@ class FMUPlant:
 
     def measure(self) -> float:
         """The measured angle of the last step [deg]."""
-        return self._c_out[0]
+        return self._out[0]
 
     @property
     def time_s(self) -> float:
         """Simulated time ``k ts`` [s] from the step counter."""
-        return self._k * self.ts
+        return self._io.k * self.ts
 
     @property
     def state(self) -> dict[str, float]:
         """The FMU's outputs under the keys of :data:`pamsim.plant.STATE_KEYS`."""
-        return dict(zip(STATE_KEYS, self._c_out[1:], strict=True))
+        return dict(zip(STATE_KEYS, self._out[1:], strict=True))
 
     @property
     def model(self):

@@ -13,16 +13,13 @@ source FMU too (libm only).
 from __future__ import annotations
 
 import math
-import shutil
 import sys
-import tempfile
 import uuid
 from pathlib import Path
 
 from ..fmu_sources import ref_variables
-from ..resources import fmu_source_dir
 from ..trajectories import knee_fourier, knee_peak_deg
-from .build import compile_binaries, platforms_arg, zip_fmu
+from .build import compile_binaries, platforms_arg
 from .description import (
     FMI_LAYER,
     FMI_VERSIONS,
@@ -33,6 +30,7 @@ from .description import (
     source_hash,
 )
 from .platforms import FMUBuildError
+from .staging import staged
 
 __all__ = ["build_reference_fmu", "reference_model_description", "reference_config_header",
            "REF_SOURCES", "REF_HEADERS"]
@@ -118,19 +116,13 @@ def build_reference_fmu(out_dir, fmi_version: int = 2, *, platforms=None,
         raise FMUBuildError(f"the build runs on Linux (linux64 binaries), not {sys.platform}")
     targets = platforms_arg(platforms, None)
     ident, token = ref_variables.MODEL_NAME, _token()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"pamsim-{ident}-") as tmp:
-        root = Path(tmp) / "fmu"
-        src = root / "sources"
-        src.mkdir(parents=True)
-        for name in (*REF_SOURCES[fmi_version], *REF_HEADERS):
-            shutil.copy2(fmu_source_dir() / name, src / name)
-        (src / "config.h").write_text(reference_config_header(token))
+    with staged(out_dir, f"{ident}.fmu") as stage:
+        stage.copy_sources((*REF_SOURCES[fmi_version], *REF_HEADERS))
+        stage.write("sources/config.h", reference_config_header(token))
         if fmi_version == 3:
-            (src / "buildDescription.xml").write_text(
-                source_build_description(ident, REF_SOURCES[3]))
-        (root / "modelDescription.xml").write_text(
-            reference_model_description(fmi_version, token))
-        compile_binaries(root, REF_SOURCES[fmi_version], fmi_version, ident, targets, log)
-        return zip_fmu(root, out_dir, ident)
+            stage.write("sources/buildDescription.xml",
+                        source_build_description(ident, REF_SOURCES[3]))
+        stage.write("modelDescription.xml", reference_model_description(fmi_version, token))
+        compile_binaries(stage.root, REF_SOURCES[fmi_version], fmi_version, ident, targets,
+                         log)
+    return stage.result

@@ -30,7 +30,6 @@ import hashlib
 import importlib.metadata
 import shutil
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,18 +38,14 @@ from controllers import PAPER_TS
 from ..fmu_sources import rig_variables
 from ..plant.params import PlantParams
 from ..plant.params_file import params_to_toml
-from ..resources import fmu_source_dir
 from .build import (
     MINGW,
     WIN64_FLAGS,
     FMUBuildError,
-    check_exports_elf,
-    check_exports_pe,
-    compile_jobs,
+    compile_checked,
     find_compiler,
     platform_dir,
     platforms_arg,
-    zip_fmu,
 )
 from .description import FMI_VERSIONS
 from .platforms import windows_mujoco
@@ -67,6 +62,7 @@ from .rig_description import (
     rig_token,
     rig_variables_for,
 )
+from .staging import Stage, staged
 
 __all__ = ["build_rig_fmu", "mujoco_files", "MujocoFiles"]
 
@@ -99,15 +95,11 @@ def mujoco_files() -> MujocoFiles:
     return MujocoFiles(libs[-1], include, licences, mujoco.__version__)
 
 
-def _documentation(root: Path, mj: MujocoFiles, params: PlantParams) -> None:
-    doc = root / "documentation"
-    (doc / "mujoco").mkdir(parents=True)
-    readme = fmu_source_dir() / "README.md"
-    if readme.is_file():
-        shutil.copy2(readme, doc / "README.md")
+def _documentation(stage: Stage, mj: MujocoFiles, params: PlantParams) -> None:
+    stage.readme()
     for path in mj.licences:
-        shutil.copy2(path, doc / "mujoco" / path.name)
-    (doc / "plant.toml").write_text(params_to_toml(
+        stage.copy(path, f"documentation/mujoco/{path.name}")
+    stage.write("documentation/plant.toml", params_to_toml(
         params, header=f"The plant parameters PAMRig.fmu was built with (MuJoCo {mj.version})."))
 
 
@@ -169,31 +161,20 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
     ident = rig_variables.MODEL_NAME
     variables = rig_variables_for(params, ts)
     header = params_header(params)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"pamsim-{ident}-") as tmp:
-        root = Path(tmp) / "fmu"
-        src = root / "sources"
-        (root / "resources").mkdir(parents=True)
-        src.mkdir()
-        mjb = root / "resources" / MODEL_FILE
+    with staged(out_dir, f"{ident}.fmu") as stage:
+        root, src = stage.root, stage.sources
+        mjb = stage.path(f"resources/{MODEL_FILE}")
         mujoco.mj_saveModel(compile_model(params, ts), str(mjb), None)
         # the token changes with the compiled model, too (mjcf/rig.xml, build_model)
         token = rig_token(variables, header + mj.version + hashlib.sha256(
             mjb.read_bytes()).hexdigest())
-        for name in (*RIG_SOURCES[fmi_version], *RIG_HEADERS):
-            shutil.copy2(fmu_source_dir() / name, src / name)
-        (src / "pamrig_params.h").write_text(header)
-        (src / "config.h").write_text(rig_config_header(variables, token, params.force,
-                                                        load_body(params, ts), mj.version))
+        stage.copy_sources((*RIG_SOURCES[fmi_version], *RIG_HEADERS))
+        stage.write("sources/pamrig_params.h", header)
+        stage.write("sources/config.h", rig_config_header(variables, token, params.force,
+                                                          load_body(params, ts), mj.version))
         if fmi_version == 3:
-            (src / "buildDescription.xml").write_text(rig_build_description(mj.version))
-        (root / "modelDescription.xml").write_text(
-            rig_model_description(fmi_version, variables, token))
-        _documentation(root, mj, params)
-        jobs = _binary_jobs(root, src, fmi_version, mj, targets)
-        compile_jobs(jobs, log)
-        for job in jobs:
-            lib = job[3]
-            (check_exports_elf if lib.suffix == ".so" else check_exports_pe)(lib, fmi_version)
-        return zip_fmu(root, out_dir, ident)
+            stage.write("sources/buildDescription.xml", rig_build_description(mj.version))
+        stage.write("modelDescription.xml", rig_model_description(fmi_version, variables, token))
+        _documentation(stage, mj, params)
+        compile_checked(_binary_jobs(root, src, fmi_version, mj, targets), fmi_version, log)
+    return stage.result

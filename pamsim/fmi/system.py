@@ -19,7 +19,6 @@ sample further ahead): the remedy for a master that exchanges values only betwee
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -31,8 +30,10 @@ from ..fmu_sources import ref_variables
 from ..laws import make_controller
 from ..plant.capacity import check_load
 from ..trajectories import SCENARIOS, scenario
+from .archive import check_fmu
 from .description import CONTROLLERS
 from .exchange import EXCHANGE_LOADS, EXCHANGES, remedy_model
+from .staging import staged
 
 __all__ = ["SYSTEM", "CONNECTIONS", "OUTPUTS", "parameter_set", "set_name", "write_ssp",
            "ssp_parameters", "system_loads", "check_system"]
@@ -179,27 +180,21 @@ def write_ssp(out_dir, fmus: dict, *, scenario_id: str = "sine-0.5hz", load_kg: 
     """``out_dir/PAMLoop.ssp`` of ``fmus`` (``{"Reference": path, "DFISMC" or "DSMC":
     path, "PAMRig": path}``), binding the parameter set of ``scenario_id``, ``load_kg`` and
     ``exchange``; every scenario's sets for the loads of :func:`system_loads` are in it."""
-    import fmpy  # heavy: kept off the import path of pamsim
-
     ident = next(n for n in fmus if n not in ("Reference", "PAMRig"))
     check_system(scenario_id, load_kg, ident.lower())
     if exchange not in EXCHANGES:
         raise ConfigError(f"exchange must be one of {EXCHANGES}, got {exchange!r}")
-    mds = {name: fmpy.read_model_description(str(path)) for name, path in fmus.items()}
+    mds = {name: check_fmu(path).md for name, path in fmus.items()}
     sets = {set_name(sid, load, ex): parameter_set(ident, sid, load, ex)
             for sid in SCENARIOS for load in system_loads(load_kg) for ex in EXCHANGES}
     binding = set_name(scenario_id, float(load_kg), exchange)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target, tmp = out_dir / f"{SYSTEM}.ssp", out_dir / f".{SYSTEM}.ssp.tmp"
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", _ssd(mds, ident, binding, sets[binding]))
+    with staged(out_dir, f"{SYSTEM}.ssp") as stage:
+        stage.write("SystemStructure.ssd", _ssd(mds, ident, binding, sets[binding]))
         for name, path in fmus.items():
-            zf.write(path, f"resources/{name}.fmu")
+            stage.copy(path, f"resources/{name}.fmu")
         for fname, values in sets.items():
-            zf.writestr(f"resources/{fname}", _ssv(fname.removesuffix(".ssv"), values))
-    tmp.replace(target)
-    return target
+            stage.write(f"resources/{fname}", _ssv(fname.removesuffix(".ssv"), values))
+    return stage.result
 
 
 def ssp_parameters(ssp_path, md_by_component: dict | None = None):
