@@ -168,9 +168,9 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
     /* Plant.__init__ */
     r->nsub = (int)floor(cfg->ts / m->opt.timestep + 0.5);
     r->radius = p->pulley_radius_m;
-    r->area_c2 = f->area_m2 * f->c2;
+    r->b_per_pa = p->muscle_damping_ns_per_m_mpa / PAMRIG_MPA;
     /* PlantParams.slip_per_pa */
-    r->slip_per_pa = p->hysteresis_frac * p->hysteresis_scale * f->area_m2 * f->c0;
+    r->slip_per_pa = p->hysteresis_frac * p->hysteresis_scale * f->area_m2;
     r->k_ret = p->return_stiffness_nm_per_rad;
     r->linear_spring = isinf(p->return_saturation_deg);
     r->theta_sat = r->linear_spring ? 0.0 : p->return_saturation_deg * PAMRIG_DEG;
@@ -239,27 +239,59 @@ static double slip_update(pamrig *r, int muscle, double dy)
     return wz;
 }
 
-/* Plant._apply_python_forces: hysteresis, the force law's quadratic term and the
- * spring's saturation, held over the coming period (qfrc_applied), and the spring's
- * tangent; plus the external torque. */
+/* ForceCoeffs.k_of: k(P) [-] */
+static double k_of(const pamrig_force *f, double p_pa)
+{
+    if (f->k_rise == 0.0) return f->k;
+    return f->k + f->k_rise * exp(-p_pa / f->k_pressure_pa);
+}
+
+/* ForceCoeffs.c: c(y, P) [-] */
+static double c_of(const pamrig_force *f, double y_m, double p_pa)
+{
+    double s = 1.0 - k_of(f, p_pa) * (f->y0_m - y_m) / f->y0_m;
+    return f->a * s * s - f->b;
+}
+
+/* ForceCoeffs.dc_dy: dc/dy at fixed pressure [1/m] */
+static double dc_of(const pamrig_force *f, double y_m, double p_pa)
+{
+    double k = k_of(f, p_pa);
+    double s = 1.0 - k * (f->y0_m - y_m) / f->y0_m;
+    return 2.0 * f->a * k * s / f->y0_m;
+}
+
+/* Plant._set_gain: actuator i's affine gain, the tangent of A0 c(y, P) at y_m, the slip
+ * elements' tension per pascal and the muscle's damping */
+static void set_gain(pamrig *r, int i, double y_m, double p_pa, double slip)
+{
+    const pamrig_force *f = &r->cfg.force;
+    double *g = &r->m->actuator_gainprm[i * mjNGAIN];
+    double c = c_of(f, y_m, p_pa), dc = dc_of(f, y_m, p_pa);
+    g[0] = -f->area_m2 * (c - dc * (y_m + r->cable[i])) - slip;
+    g[1] = -f->area_m2 * dc;
+    g[2] = -r->b_per_pa;
+}
+
+/* Plant._apply_python_forces: the muscles' gains, the spring's saturation and the
+ * friction held over the coming period (qfrc_applied), the spring's and the friction's
+ * tangents; plus the external torque. */
 static void python_forces(pamrig *r, const double act[2])
 {
     mjModel *m = r->m;
     mjData *d = r->d;
+    const pamrig_force *f = &r->cfg.force;
     double theta = d->qpos[0];
     double r_theta = r->radius * theta;
     double pa = act[0], pp = act[1];
-    /* eq. 1 (see Plant.muscle_lengths); the quadratic remainder of the force law; friction */
+    /* eq. 1 (see Plant.muscle_lengths); tension, braid friction and damping in the gain */
     double dya = r_theta, dyp = -r_theta;
-    double f_a = -r->area_c2 * pa * dya * dya
-                 - slip_update(r, 0, dya - r->y_prev[0]) * r->slip_per_pa * pa;
-    double f_p = -r->area_c2 * pp * dyp * dyp
-                 - slip_update(r, 1, dyp - r->y_prev[1]) * r->slip_per_pa * pp;
-    double tau;
+    double tau, c_joint;
+    set_gain(r, 0, f->yn_m + dya, pa, slip_update(r, 0, dya - r->y_prev[0]) * r->slip_per_pa);
+    set_gain(r, 1, f->yn_m + dyp, pp, slip_update(r, 1, dyp - r->y_prev[1]) * r->slip_per_pa);
     r->y_prev[0] = dya;
     r->y_prev[1] = dyp;
-    /* tendon forces (MuJoCo sign, tension < 0) times the moment arms +R, -R */
-    tau = r->radius * (f_a - f_p);
+    tau = 0.0;
     /* return spring: native tangent stiffness about theta_k plus the constant offset */
     if (r->linear_spring) {
         m->jnt_stiffness[0] = r->k_ret;
@@ -271,17 +303,19 @@ static void python_forces(pamrig *r, const double act[2])
         m->qpos_spring[0] = theta;
         tau -= r->k_lin * theta + r->k_sat * r->theta_sat * tanh(x);
     }
+    /* joint damping: the viscous part; with the regularised friction F tanh(omega /
+     * omega_s) its tangent at the current velocity is added (integrated implicitly, like
+     * the spring's tangent stiffness) and the constant remainder held in qfrc_applied */
+    c_joint = r->c_visc;
     if (r->tanh_f != 0.0) {
-        /* regularised friction F tanh(omega / omega_s): its tangent at the current
-         * velocity goes to MuJoCo's joint damping (integrated implicitly, like the
-         * spring's tangent stiffness), the constant remainder is held in qfrc_applied */
         double w = d->qvel[0];
         double x = w * r->tanh_inv_w;
         double c = cosh(x);
         double c_tan = r->tanh_f * r->tanh_inv_w / (c * c);
-        m->dof_damping[0] = r->c_visc + c_tan;
+        c_joint += c_tan;
         tau -= r->tanh_f * tanh(x) - c_tan * w;
     }
+    m->dof_damping[0] = c_joint;
     d->qfrc_applied[0] = tau + r->tau_ext;
 }
 
@@ -340,6 +374,9 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
     mj_forward(m, d);
     r->y_prev[0] = r->radius * d->qpos[0];  /* length changes from y_N (eq. 1) */
     r->y_prev[1] = -r->y_prev[0];
+    /* the tendons follow eq. 1 exactly: the cable is tendon length less muscle length */
+    r->cable[0] = d->ten_length[0] - (r->cfg.force.yn_m + r->y_prev[0]);
+    r->cable[1] = d->ten_length[1] - (r->cfg.force.yn_m - r->y_prev[0]);
     memset(r->z, 0, sizeof(r->z));
     r->wz[0] = r->wz[1] = 0.0;
     act[0] = d->act[0];
@@ -483,11 +520,10 @@ int pamrig_step_dp(pamrig *r, double dp, double tau_ext, double *y, char *msg, s
 
 /* ---------------------------------------------------------------- outputs -- */
 
-/* ForceCoeffs.tension: A0 P c(y), never negative [N] */
-static double tension(const pamrig_force *f, double p_pa, double y_m)
+/* Plant.state's tension: A0 P c(y, P) plus the slip elements', never negative [N] */
+static double tension(const pamrig_force *f, double p_pa, double y_m, double slip)
 {
-    double dy = y_m - f->yn_m;
-    double x = f->area_m2 * p_pa * (f->c0 + (f->c1 + f->c2 * dy) * dy);
+    double x = f->area_m2 * p_pa * c_of(f, y_m, p_pa) + slip;
     return 0.0 > x ? 0.0 : x;
 }
 
@@ -508,8 +544,8 @@ static void fill_state(const pamrig_config *cfg, double theta, double omega,
     s[PAMRIG_S_p_a_mpa] = act[0] / PAMRIG_MPA;
     s[PAMRIG_S_p_p_mpa] = act[1] / PAMRIG_MPA;
     /* MaxwellSlip.tension: slip_per_pa P sum w z */
-    s[PAMRIG_S_f_a_n] = tension(f, act[0], y_a) + slip_per_pa * act[0] * wz[0];
-    s[PAMRIG_S_f_p_n] = tension(f, act[1], y_p) + slip_per_pa * act[1] * wz[1];
+    s[PAMRIG_S_f_a_n] = tension(f, act[0], y_a, slip_per_pa * act[0] * wz[0]);
+    s[PAMRIG_S_f_p_n] = tension(f, act[1], y_p, slip_per_pa * act[1] * wz[1]);
     s[PAMRIG_S_l_a_m] = y_a;
     s[PAMRIG_S_l_p_m] = y_p;
 }

@@ -5,13 +5,16 @@
  * (pamsim/plant/mujoco_plant.py); this module mirrors it operation by operation
  * (tests/test_rig_fmu.py holds the two equal to 1e-6 deg with the sensor noise off):
  * the valves' fill/exhaust switching of actuator_dynprm at the physics step where the
- * delayed command arrives, the quadratic remainder of the Tondu-Lopez force law, the
- * Maxwell-slip hysteresis, the saturated part of the return spring and the regularised
- * joint friction as one torque in qfrc_applied held over the period's physics steps,
- * the spring's and the friction's tangents in jnt_stiffness / qpos_spring and
- * dof_damping, an external torque on the joint, and the potentiometer read through
- * the ADC. MuJoCo does the rest (geometry, delay, valve lag, affine force law,
- * damping): the model is compiled by pamsim.plant.build_model, never here.
+ * delayed command arrives; each muscle's tension as its actuator's affine gain
+ * (actuator_gainprm: the tangent of the Tondu-Lopez law with its pressure-dependent k
+ * at the current length and pressure, the Maxwell-slip braid friction and the
+ * muscle's damping, all clamped with it by MuJoCo when the muscle is slack); the
+ * saturated part of the return spring and the regularised joint friction as one
+ * torque in qfrc_applied held over the period's physics steps, the spring's and the
+ * friction's tangents in jnt_stiffness / qpos_spring and dof_damping, an external
+ * torque on the joint, and the potentiometer read through the ADC. MuJoCo does the
+ * rest (geometry, delay, valve lag, damping): the model is compiled by
+ * pamsim.plant.build_model, never here.
  *
  * No FMI in here: model_rig.c (PAMRig.fmu) and pamloop.c (the native closed loop)
  * use this interface. pamrig_params.h is generated from pamsim.plant.PlantParams and
@@ -62,13 +65,14 @@ typedef void (*pamrig_free_fn)(void *obj);
 
 typedef struct {
     pamrig_config cfg;
-    mjModel *m;                 /* borrowed; jnt_stiffness, qpos_spring, actuator_dynprm */
+    mjModel *m;                 /* borrowed; jnt_stiffness, qpos_spring, dof_damping,
+                                   actuator_dynprm, actuator_gainprm */
     mjData *d;                  /* borrowed; written once per period */
     pamrig_calloc_fn alloc;
     pamrig_free_fn release;
     /* derived once (Plant.__init__) */
     int nsub;                   /* physics steps per period */
-    double radius, area_c2, slip_per_pa, k_ret, k_lin, k_sat, theta_sat;
+    double radius, b_per_pa, slip_per_pa, k_ret, k_lin, k_sat, theta_sat;
     int linear_spring;          /* return_saturation_deg = inf */
     double tanh_f, c_visc, tanh_inv_w;  /* regularised friction, viscous damping */
     double tau[2];              /* valve time constants: fill, exhaust [s] */
@@ -87,6 +91,7 @@ typedef struct {
     double cmd[2];
     int dyn_state[2];
     double y_prev[2];
+    double cable[2];            /* tendon length less muscle length, per tendon [m] */
     double z[2][PAMRIG_MAX_ELEMENTS], wz[2];
     double tau_ext;
     int failed;

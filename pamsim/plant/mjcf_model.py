@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..resources import RIG_XML_NAME, SCENE_XML_NAME, mjcf_dir
+from ..pressure import P0_MPA
 from ..units import MPA
 from .params import PlantParams
 
@@ -86,8 +87,11 @@ def build_model(params: PlantParams, load_kg: float = 0.0, physics_dt: float = 0
     mujoco.mj_forward(model, data)
     l_ten0 = float(data.ten_length[0])
     f = params.force
-    # F = -(A0 (c0 - c1 (l_ten0)) + A0 c1 L) P with L the tendon length: c1 about y_N
+    # F = -(g0 + g1 L) P, the tangent of A0 c(y, P) at y_N and Table 1's P0 (the plant
+    # replaces it with the tangent at the current length and pressure every period)
+    p0 = P0_MPA * MPA
+    c, dc = f.c(f.yn_m, p0), f.dc_dy(f.yn_m, p0)
     for i in range(2):
-        model.actuator_gainprm[i, 0] = -f.area_m2 * (f.c0 - f.c1 * l_ten0)
-        model.actuator_gainprm[i, 1] = -f.area_m2 * f.c1
+        model.actuator_gainprm[i, 0] = -f.area_m2 * (c - dc * l_ten0)
+        model.actuator_gainprm[i, 1] = -f.area_m2 * dc
     return model, l_ten0

@@ -138,7 +138,8 @@ class Plant:
                                   p.slip_per_pa) for _ in range(2)]
         # moment arms dL/dtheta of the two tendons are +R, -R (eq. 1) over the whole range
         self._radius = p.pulley_radius_m
-        self._area_c2 = self._f.area_m2 * self._f.c2
+        # the cable of each tendon, its length beyond the muscle's (set at reset)
+        self._cable = [0.0, 0.0]
         self._k_ret = p.return_stiffness_nm_per_rad
         self._theta_sat = (None if math.isinf(p.return_saturation_deg)
                            else p.return_saturation_deg * DEG)
@@ -146,6 +147,9 @@ class Plant:
         self._k_sat = self._k_ret - self._k_lin
         self._tanh_f = p.tanh_friction_nm
         self._c_visc = p.joint_damping_nms_per_rad
+        # the muscles' own damping per pascal of pressure [N s/m/Pa]: a velocity term of
+        # the actuator's gain, so a slack muscle (clamped by forcerange) has none
+        self._b_per_pa = p.muscle_damping_ns_per_m_mpa / MPA
         self._tanh_inv_w = 1.0 / p.tanh_friction_rate_rad_s
         self._tau = (p.valve_tau_fill_s, p.valve_tau_exhaust_s)
         self._ring = max(int(math.ceil(p.transport_delay_s / self.ts)) + 2, 2)
@@ -192,6 +196,11 @@ class Plant:
         mj.mj_forward(m, d)
         r_theta0 = self._radius * float(d.qpos[0])
         self._y_prev = [r_theta0, -r_theta0]  # length changes from y_N (eq. 1)
+        # the tendons follow eq. 1 exactly, so the cable is a constant: tendon length
+        # less muscle length
+        yn = self._f.yn_m
+        self._cable = [float(d.ten_length[0]) - (yn + r_theta0),
+                       float(d.ten_length[1]) - (yn - r_theta0)]
         for s in self._slip:
             s.reset()
         self._apply_python_forces(d.act.tolist())
@@ -318,8 +327,8 @@ class Plant:
             "p_p_cmd_mpa": self._cmd[1],
             "p_a_mpa": pa / MPA,
             "p_p_mpa": pp / MPA,
-            "f_a_n": f.tension(pa, y_a) + sa.tension(pa),
-            "f_p_n": f.tension(pp, y_p) + sp.tension(pp),
+            "f_a_n": max(f.area_m2 * pa * f.c(y_a, pa) + sa.tension(pa), 0.0),
+            "f_p_n": max(f.area_m2 * pp * f.c(y_p, pp) + sp.tension(pp), 0.0),
             "l_a_m": y_a,
             "l_p_m": y_p,
         }
@@ -394,19 +403,23 @@ class Plant:
     def _apply_python_forces(self, act: list[float]) -> None:
         """Hysteresis, the force law's quadratic term and the spring's saturation,
         held over the coming control period (qfrc_applied), and the spring's tangent."""
-        m, d = self.model, self.data
+        m, d, f = self.model, self.data, self._f
         theta = float(d.qpos[0])
         r_theta = self._radius * theta
         y_prev = self._y_prev
         sa, sp = self._slip
         pa, pp = act
-        # eq. 1 (see muscle_lengths); the quadratic remainder of the force law; friction
+        # eq. 1 (see muscle_lengths); the muscle's tension goes to MuJoCo's affine gain,
+        # F = -(g0 + g1 L + g2 V) P with L the tendon length: the force law's tangent at
+        # this length and pressure, the braid friction of the Maxwell-slip elements (held
+        # over the period) and the muscle's damping; beyond the free contraction the
+        # tension is negative and MuJoCo's forcerange clamps the whole of it to zero (a
+        # slack muscle neither pulls nor damps nor rubs)
         dya, dyp = r_theta, -r_theta
-        f_a = -self._area_c2 * pa * dya * dya - sa.update(dya - y_prev[0]) * sa.slip_per_pa * pa
-        f_p = -self._area_c2 * pp * dyp * dyp - sp.update(dyp - y_prev[1]) * sp.slip_per_pa * pp
+        self._set_gain(0, f.yn_m + dya, pa, sa.update(dya - y_prev[0]) * sa.slip_per_pa)
+        self._set_gain(1, f.yn_m + dyp, pp, sp.update(dyp - y_prev[1]) * sp.slip_per_pa)
         y_prev[0], y_prev[1] = dya, dyp
-        # tendon forces (MuJoCo sign, tension < 0) times the moment arms +R, -R
-        tau = self._radius * (f_a - f_p)
+        tau = 0.0
         # return spring: native tangent stiffness about theta_k plus the constant offset
         if self._theta_sat is None:
             m.jnt_stiffness[0] = self._k_ret
@@ -417,17 +430,29 @@ class Plant:
             m.jnt_stiffness[0] = self._k_lin + self._k_sat / (c * c)
             m.qpos_spring[0] = theta
             tau -= self._k_lin * theta + self._k_sat * self._theta_sat * math.tanh(x)
+        # joint damping: the viscous part; with the regularised friction F tanh(omega /
+        # omega_s) its tangent at the current velocity is added (integrated implicitly,
+        # like the spring's tangent stiffness) and the constant remainder held in
+        # qfrc_applied
+        c_joint = self._c_visc
         if self._tanh_f:
-            # regularised friction F tanh(omega / omega_s): its tangent at the current
-            # velocity goes to MuJoCo's joint damping (integrated implicitly, like the
-            # spring's tangent stiffness), the constant remainder is held in qfrc_applied
             w = float(d.qvel[0])
             x = w * self._tanh_inv_w
             c = math.cosh(min(abs(x), _COSH_MAX))
             c_tan = self._tanh_f * self._tanh_inv_w / (c * c)
-            m.dof_damping[0] = self._c_visc + c_tan
+            c_joint += c_tan
             tau -= self._tanh_f * math.tanh(x) - c_tan * w
+        m.dof_damping[0] = c_joint
         d.qfrc_applied[0] = tau + self._tau_ext
+
+    def _set_gain(self, i: int, y_m: float, p_pa: float, slip: float) -> None:
+        """Actuator ``i``'s affine gain: the tangent of ``A0 c(y, P)`` at ``y_m``, the
+        slip elements' tension per pascal ``slip`` [N/Pa] and the muscle's damping."""
+        f, g = self._f, self.model.actuator_gainprm[i]
+        c, dc = f.c(y_m, p_pa), f.dc_dy(y_m, p_pa)
+        g[0] = -f.area_m2 * (c - dc * (y_m + self._cable[i])) - slip
+        g[1] = -f.area_m2 * dc
+        g[2] = -self._b_per_pa
 
     def _raise_warning(self) -> None:
         for i, n in enumerate(self._warning.tolist()):

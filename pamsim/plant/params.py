@@ -9,7 +9,7 @@ from .. import paper_data
 from ..errors import ConfigError
 from ..hardware import ADC_BITS, ADC_RANGE_V, POT_SUPPLY_V, POT_TRAVEL_DEG
 from ..pressure import P_MAX_MPA
-from ..units import DEG, INCH
+from ..units import DEG, INCH, MPA
 from .pam import ForceCoeffs, force_coeffs
 
 __all__ = ["PlantParams", "MAX_TRANSPORT_DELAY_S", "MAX_LSB_DEG"]
@@ -46,9 +46,13 @@ class PlantParams:
     #: the literature's 20-25 deg that still leaves force at Table 1's 31.8 % nominal
     #: contraction (docs/plant.md).
     braid_angle_deg: float = 20.0
-    #: Tondu-Lopez k [-]: 1.0; k = 1.1-1.3 (literature) would put the maximum
-    #: contraction at 30-35 %, at or below Table 1's nominal 31.8 %.
+    #: Tondu-Lopez k at high pressure, k_inf [-] (see tondu_k_rise).
     tondu_k: float = 1.0
+    #: Rise of k towards low pressure, k(P) = k_inf + k_rise exp(-P / P_k) [-]: 0 is the
+    #: constant-k law.
+    tondu_k_rise: float = 0.0
+    #: Pressure scale P_k of the fall of k [MPa].
+    tondu_k_pressure_mpa: float = 1.0
     # -- valve (SMC ITV2030-212S) and tube --------------------------------------------
     #: Filling time constant [s]: ITV-class regulators settle within about 0.1 s; kept
     #: at 10 ms so the dead time lives in the transport delay (docs/plant.md).
@@ -86,6 +90,9 @@ class PlantParams:
     return_linear_share: float = 0.2519
     #: Viscous damping at the joint [N m s/rad]: fitted (pamsim plant fit).
     joint_damping_nms_per_rad: float = 4.017
+    #: Viscous damping of each muscle per MPa of its pressure, B = b P [N s/m/MPa]: at the
+    #: joint R^2 b (P_A + P_P), so it follows the pressures as the muscles' stiffness does.
+    muscle_damping_ns_per_m_mpa: float = 0.0
     #: Coulomb friction at the joint [N m] (MuJoCo joint ``frictionloss``): 0, off. Sharp
     #: Coulomb friction makes the multisine's identified model depend on stick-slip, not
     #: on the dynamics (docs/plant.md); kept as a MuJoCo-native lever for sweeps.
@@ -141,6 +148,7 @@ class PlantParams:
                                     "joint_damping_nms_per_rad", "return_stiffness_nm_per_rad",
                                     "joint_frictionloss_nm", "tanh_friction_nm",
                                     "return_linear_share", "adc_noise_v", "gravity_m_s2",
+                                    "tondu_k_rise", "muscle_damping_ns_per_m_mpa",
                                     "link_mass_kg",
                                     "cable_length_m")
             if value < 0 or (value == 0 and not allow_zero):
@@ -203,13 +211,13 @@ class PlantParams:
     def force(self) -> ForceCoeffs:
         """Tondu-Lopez coefficients of either muscle (both are alike, Section 2.2)."""
         return force_coeffs(self.muscle_diameter_m, self.braid_angle_deg, self.tondu_k,
-                            self.deflated_length_m, self.nominal_length_m)
+                            self.deflated_length_m, self.nominal_length_m,
+                            self.tondu_k_rise, self.tondu_k_pressure_mpa * MPA)
 
     @property
     def slip_per_pa(self) -> float:
-        """Total Maxwell-slip force per pascal of muscle pressure [N/Pa]."""
-        f = self.force
-        return self.hysteresis_frac * self.hysteresis_scale * f.area_m2 * f.c0
+        """Total Maxwell-slip force per pascal of muscle pressure, ``h A0`` [N/Pa]."""
+        return self.hysteresis_frac * self.hysteresis_scale * self.force.area_m2
 
     def spring_torque(self, theta_rad: float) -> float:
         """Restoring torque of the return spring ``K theta_s tanh(theta / theta_s)`` [N m]."""
