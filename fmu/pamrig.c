@@ -261,16 +261,30 @@ static double dc_of(const pamrig_force *f, double y_m, double p_pa)
     return 2.0 * f->a * k * s / f->y0_m;
 }
 
-/* Plant._set_gain: actuator i's affine gain, the tangent of A0 c(y, P) at y_m, the slip
- * elements' tension per pascal and the muscle's damping */
+/* ForceCoeffs.dc_dp: dc/dP at fixed length [1/Pa] */
+static double dcp_of(const pamrig_force *f, double y_m, double p_pa)
+{
+    double eps, decay, s;
+    if (f->k_rise == 0.0) return 0.0;
+    eps = (f->y0_m - y_m) / f->y0_m;
+    decay = exp(-p_pa / f->k_pressure_pa);
+    s = 1.0 - (f->k + f->k_rise * decay) * eps;
+    return 2.0 * f->a * s * eps * f->k_rise * decay / f->k_pressure_pa;
+}
+
+/* Plant._set_gain: actuator i's affine gain and bias, the tangent of the tension
+ * A0 P c(y, P) in length and pressure at (y_m, p_pa), the slip elements' tension per
+ * pascal and the muscle's damping */
 static void set_gain(pamrig *r, int i, double y_m, double p_pa, double slip)
 {
     const pamrig_force *f = &r->cfg.force;
     double *g = &r->m->actuator_gainprm[i * mjNGAIN];
-    double c = c_of(f, y_m, p_pa), dc = dc_of(f, y_m, p_pa);
-    g[0] = -f->area_m2 * (c - dc * (y_m + r->cable[i])) - slip;
+    double *h = &r->m->actuator_biasprm[i * mjNBIAS];
+    double c = c_of(f, y_m, p_pa), dc = dc_of(f, y_m, p_pa), cp = dcp_of(f, y_m, p_pa);
+    g[0] = -f->area_m2 * (c + cp * p_pa - dc * (y_m + r->cable[i])) - slip;
     g[1] = -f->area_m2 * dc;
     g[2] = -r->b_per_pa;
+    h[0] = f->area_m2 * cp * p_pa * p_pa;
 }
 
 /* Plant._apply_python_forces: the muscles' gains, the spring's saturation and the

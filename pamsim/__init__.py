@@ -4,6 +4,7 @@ The public API, one call per job (the command line sits on top of it)::
 
     pamsim.track(scenario, controller=..., load_kg=...)   # one run -> TrackResult
     pamsim.reproduce(out_dir)                              # the paper end to end
+    pamsim.validate()                                      # the plant against Tables 4/5
     pamsim.identify(plant="mujoco")                        # Section 2.2 -> Table 2
     pamsim.identify_data(path)                             # the same from a record
     pamsim.build_fmu(out_dir, controller, fmi_version)     # a controller FMU
@@ -33,6 +34,7 @@ _API = {
     "TrackSpec": "pamsim.studies.track",
     "TrackResult": "pamsim.studies.track",
     "reproduce": "pamsim.studies.reproduce",
+    "validate": "pamsim.studies.validate",
     "identify": "pamsim.identification.runner",
     "identify_data": "pamsim.identification.runner",
     "IdentificationReport": "pamsim.identification.runner",

@@ -22,8 +22,8 @@ def test_every_command_module_registers():
     parser = build_parser()
     commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001
     assert set(commands) == {"identify", "track", "reproduce", "fmu", "view", "rig", "bench",
-                             "sweep", "plant", "tune", "robustness", "doctor"}
-    assert len(COMMANDS) == 11
+                             "sweep", "plant", "tune", "robustness", "doctor", "validate"}
+    assert len(COMMANDS) == 12
     for cmd, subs in (("fmu", {"build", "impedance", "reference"}), ("rig", {"run", "calibrate"}),
                       ("plant", {"fit"})):
         sub_parser = commands[cmd]

@@ -129,6 +129,7 @@ def test_file_agrees_with_plant_params(rig):
         np.testing.assert_array_equal(rig.actuator_history[a.id], built.actuator_history[b.id])
         # the gains in the file are the ones the plant computes for this geometry
         np.testing.assert_allclose(a.gainprm[:2], b.gainprm[:2], rtol=1e-4)
+        np.testing.assert_allclose(a.biasprm[:1], b.biasprm[:1], rtol=1e-4)
 
 
 def test_load_is_added_at_the_load_site():
@@ -140,9 +141,9 @@ def test_load_is_added_at_the_load_site():
     d0, d1 = mujoco.MjData(bare), mujoco.MjData(loaded)
     for m, d in ((bare, d0), (loaded, d1)):
         mujoco.mj_forward(m, d)
-    # the joint-space inertia grows by m r^2 (plus the sphere's own, small)
+    # the joint-space inertia grows by m r^2 plus the sphere's own (radius 4 cm)
     extra = d1.M[0] - d0.M[0]
-    assert extra == pytest.approx(2.5 * p.load_arm_m ** 2, rel=0.01)
+    assert extra == pytest.approx(2.5 * (p.load_arm_m ** 2 + 0.4 * 0.04 ** 2), rel=1e-6)
 
 
 def test_scene_steps_with_control_noise_without_warnings():

@@ -227,18 +227,67 @@ def test_held_pressures_settle_and_energy_does_not_grow():
         plant.step_pressures(0.2, 0.2)
         energy.append(plant.energy() - rest)
     energy = np.asarray(energy)
-    assert energy[0] > 0.5  # [J]
+    assert energy[0] > 0.1  # [J]
     assert np.all(np.diff(energy) <= 1e-4 * energy[0])
     assert energy[-1] < 0.05 * energy[0]
     assert abs(plant.state["omega_deg_s"]) < 0.01
     assert abs(plant.state["theta_deg"]) < 3.0  # back near 0, within the hysteresis band
 
 
+# -- the muscles' own stiffness and the slack muscle ------------------------------------
+def test_the_stiffness_p0_sets_comes_from_the_muscles():
+    """Held torques at dP = 0 (pamsim.plant.stiffness): the joint stiffens with P0 and
+    what the empty joint keeps is a small share of it at Table 1's 0.2 MPa."""
+    from pamsim.plant.stiffness import (
+        joint_stiffness,
+        pressure_independent_share,
+        stiffness_ratio,
+    )
+
+    k = joint_stiffness(None, (0.0, 0.2, 0.4))
+    assert k[0.0] < k[0.2] < k[0.4]
+    assert stiffness_ratio(k) >= 1.6
+    assert pressure_independent_share(k) <= 0.30
+    # the empty joint's stiffness is the return spring's (a linear spring: exactly K)
+    p = PlantParams()
+    assert k[0.0] == pytest.approx(p.return_stiffness_nm_per_rad * DEG, rel=0.01)
+
+
+def test_free_contraction_grows_with_pressure_and_table1_sits_just_short_of_it():
+    f = PlantParams().force
+    eps0 = (f.y0_m - f.yn_m) / f.y0_m  # Table 1: 31.8 %
+    e = [f.free_contraction(p * MPA) for p in (0.0, 0.2, 0.4, 0.9)]
+    assert all(a < b for a, b in zip(e, e[1:], strict=False))
+    assert e[1] > eps0  # the muscles are taut at P0
+    assert e[1] - eps0 < 0.01  # ... within a percent of contraction of going slack
+    assert f.tension(0.2 * MPA, f.yn_m) > 0.0
+    y_f = f.y0_m * (1.0 - e[1])
+    assert f.tension(0.2 * MPA, y_f - 1e-4) == 0.0  # shorter than free: slack
+    assert f.potential(0.2 * MPA, y_f - 1e-3) == pytest.approx(f.potential(0.2 * MPA, y_f))
+
+
+def test_a_slack_muscle_neither_pulls_nor_damps():
+    """Push the joint until the anterior muscle is shorter than its free length: MuJoCo
+    clamps its whole tension (force law, braid friction, damping) to zero."""
+    plant = quiet()
+    plant.reset()
+    for _ in range(400):
+        plant.step_pressures(0.2, 0.2, tau_ext=-3.0)  # theta < 0 shortens the anterior
+    f = plant.params.force
+    y_a, _ = plant.muscle_lengths()
+    assert f.y0_m - y_a > f.y0_m * f.free_contraction(0.2 * MPA)  # shorter than free
+    assert plant.data.actuator_force[0] == 0.0
+    assert plant.data.actuator_force[1] < 0.0  # the posterior still pulls
+    assert plant.state["f_a_n"] == 0.0
+    assert plant.model.actuator_gainprm[0, 2] < 0.0  # the damping term is there, clamped
+
+
 def _free_frequency(load_kg: float) -> float:
     """Natural frequency of small free oscillations, every damping (viscous, regularised
     friction, Coulomb) and hysteresis off [rad/s]."""
     plant = quiet(load_kg=load_kg, joint_damping_nms_per_rad=0.0, hysteresis_scale=0.0,
-                  tanh_friction_nm=0.0, joint_frictionloss_nm=0.0)
+                  tanh_friction_nm=0.0, joint_frictionloss_nm=0.0,
+                  muscle_damping_ns_per_m_mpa=0.0)
     plant.reset(2.0)
     theta = np.array([plant.step_pressures(0.2, 0.2) for _ in range(600)])
     up = np.flatnonzero((theta[:-1] < 0) & (theta[1:] >= 0))
@@ -311,6 +360,8 @@ def test_quasi_static_loop_width_grows_with_p0_as_predicted(capsys):
             torque += (p.pulley_radius_m * p.slip_per_pa * p0 * MPA
                        * (abs(wz_a[i]) + abs(wz_p[i])))
             torque += p.joint_damping_nms_per_rad * w
+            # both muscles taut at dP = 0: their damping b P0 each, R^2 at the joint
+            torque += p.pulley_radius_m ** 2 * p.muscle_damping_ns_per_m_mpa * 2 * p0 * w
             torque += p.tanh_friction_nm * math.tanh(w / p.tanh_friction_rate_rad_s)
         pred = torque / k_static  # (2 x the mean of the two crossings) [rad]
         widths[p0] = (float(width), float(pred / DEG))
@@ -409,8 +460,8 @@ def test_hysteresis_weights_must_be_shares():
 
 
 def test_python_part_at_control_rate_matches_physics_rate():
-    # holding the hysteresis and the force-law remainder over a period's physics steps
-    # changes the response by far less than the sensor resolves
+    # holding the muscles' tangents (in length and pressure) and the hysteresis over a
+    # period's physics steps changes the response by about what the sensor resolves
     u = 0.6 * np.sin(2 * np.pi * 0.5 * np.arange(2000) * 0.005)
     runs = {}
     for rate in ("control", "physics"):

@@ -19,11 +19,13 @@ from pamsim.plant.params_file import load_params, save_params
 from pamsim.plant.record_fit import Record, check_records, fit_records, simulate
 
 #: How the round trip moves each fitted parameter (up to +-20 %), and the delay.
-PERTURBATION = {"return_stiffness_nm_per_rad": 1.15, "return_saturation_deg": 0.85,
-                "return_linear_share": 1.2, "link_mass_kg": 0.82,
-                "joint_damping_nms_per_rad": 1.18, "tanh_friction_nm": 0.85,
-                "tanh_friction_rate_rad_s": 1.2, "hysteresis_preslip_m": 0.85}
-PERTURBED_DELAY_S = 0.101  # from 93 ms: +8.6 %, a whole number of 1 ms steps
+#: k's rise moves the muscles' free contraction steeply (1 % is about a degree of slack
+#: at P0), so it and its pressure scale move less than the others.
+PERTURBATION = {"tondu_k_rise": 1.01, "tondu_k_pressure_mpa": 1.05,
+                "return_stiffness_nm_per_rad": 1.15, "link_mass_kg": 0.82,
+                "joint_damping_nms_per_rad": 1.18, "muscle_damping_ns_per_m_mpa": 0.85,
+                "tanh_friction_nm": 0.85, "hysteresis_frac": 1.2}
+PERTURBED_DELAY_S = 0.105  # from 98 ms: +7 %, a whole number of 1 ms steps
 
 
 def _perturbed() -> PlantParams:
@@ -158,4 +160,4 @@ def test_plant_fit_check_meets_every_target_on_the_defaults():
                           capture_output=True, text=True)
     print(proc.stdout)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "MISSED" not in proc.stdout and proc.stdout.count(" ok") == 22
+    assert "MISSED" not in proc.stdout and proc.stdout.count(" ok") == 24

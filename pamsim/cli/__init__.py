@@ -20,13 +20,27 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import PamsimError
-from . import bench, doctor, fmu, identify, plant, reproduce, rig, studies, sweep, track, view
+from . import (
+    bench,
+    doctor,
+    fmu,
+    identify,
+    plant,
+    reproduce,
+    rig,
+    studies,
+    sweep,
+    track,
+    validate,
+    view,
+)
 
 __all__ = ["main", "build_parser", "COMMANDS", "EXIT_REFUSED", "EXIT_FAILED",
            "EXIT_INTERRUPTED"]
 
 #: Command modules, in the order ``--help`` lists them.
-COMMANDS = (identify, track, reproduce, fmu, view, rig, sweep, plant, studies, bench, doctor)
+COMMANDS = (identify, track, reproduce, validate, fmu, view, rig, sweep, plant, studies, bench,
+            doctor)
 #: Exit codes: input refused before anything ran, a run that failed, Ctrl-C.
 EXIT_REFUSED, EXIT_FAILED, EXIT_INTERRUPTED = 2, 1, 130
 

@@ -28,7 +28,10 @@ from ..plant.factory import DEFAULT_SEED
 from ..plant.params import PlantParams
 from ..plant.params_file import save_params
 from ..plant.record_fit import check_records, fit_records, load_record, simulate
+from ..plant.stiffness import FIGURE as STIFFNESS_FIGURE
+from ..plant.stiffness import plot_stiffness, stiffness_summary
 from ..progress import bar
+from ..studies.validate import calibration_rmste
 from .common import add_plant_params_arg, given_flags, listed, plant_params, print_json
 
 __all__ = ["register", "run_fit"]
@@ -59,7 +62,8 @@ def _fit(args, base: PlantParams | None) -> PlantParams:
             pbar.update(1)
 
         start = None if args.from_params else CAL_START
-        return rounded(calibrate(base, start=start, seed=args.seed, progress=progress))
+        return rounded(calibrate(base, start=start, seed=args.seed, progress=progress,
+                                 closed_loop=calibration_rmste))
 
 
 def _model_figures(u_or_record, y, ts) -> dict:
@@ -152,8 +156,12 @@ def run_fit(args: argparse.Namespace) -> int:
     rows = check_table(ev)
     if args.write is not None:
         replace_block(args.write, EVIDENCE_BLOCK, evidence_markdown(ev))
+        img = Path(args.write).parent / "img"
+        img.mkdir(exist_ok=True)
+        plot_stiffness(ev.stiffness, img / STIFFNESS_FIGURE)
     _print(rows, args, {"fitted": fitted_values(params),
-                        "written": str(written) if written else None})
+                        "written": str(written) if written else None,
+                        **stiffness_summary(ev.stiffness)})
     if written is not None:
         print(f"pamsim plant fit: wrote {written}", file=sys.stderr)
     return 0 if all(r[3] for r in rows) else 1

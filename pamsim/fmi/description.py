@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import uuid
 from xml.sax.saxutils import quoteattr
 
@@ -87,6 +88,8 @@ def _fmt(value) -> str:
         return "true" if value else "false"
     if isinstance(value, int):
         return str(value)
+    if float(value) in (math.inf, -math.inf):
+        return "INF" if value > 0 else "-INF"  # xs:double's spelling (inf is not one)
     return repr(float(value))
 
 

@@ -1,14 +1,18 @@
-"""Calibration of the MuJoCo plant to all of the paper's evidence: the nine Section 2.2
-experiments identified as the paper does, and the rig's large-signal authority.
+"""Calibration of the MuJoCo plant to the paper's evidence: the nine Section 2.2
+experiments identified as the paper does, the rig's large-signal authority, the
+joint's stiffness that P0 sets, and (when given) Table 4's DSMC column.
 
 :func:`evaluate` runs the paper's own procedure on a plant (the nine experiments of
-:func:`~pamsim.identification.paper_experiments`, sensor noise on, the default seed)
-and the open-loop authority of :func:`~pamsim.plant.authority`; :func:`check_table`
-turns that into one row per target (target, wanted, plant, met). :func:`calibrate`
-refits the :data:`FITTED` parameters with a deterministic scipy fit over all of it.
-``pamsim plant fit --check`` prints the check, ``pamsim plant fit`` runs the fit.
-Tables 4 and 5 (closed-loop tracking) are used nowhere here: they stay the
-out-of-sample check of the controllers.
+:func:`~pamsim.identification.paper_experiments`, sensor noise on, the default seed),
+the open-loop authority of :func:`~pamsim.plant.authority` and the stiffness of
+:func:`~pamsim.plant.stiffness.joint_stiffness`; :func:`check_table` turns that into
+one row per target (target, wanted, plant, met). :func:`calibrate` refits the
+:data:`FITTED` parameters with a deterministic scipy fit over all of it. The
+closed-loop part is handed in (``closed_loop``): ``pamsim plant fit`` passes the six
+calibration cells of :mod:`pamsim.studies.validate` (DSMC without load, the only
+figures of Tables 4 and 5 the calibration may see); everything else of Tables 4 and 5
+stays held out. ``pamsim plant fit --check`` prints the check, ``pamsim plant fit``
+runs the fit.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +33,13 @@ from ..trajectories import SINE_FREQS_HZ
 from .authority import authority as open_loop_authority
 from .factory import DEFAULT_SEED, PlantFactory
 from .params import PlantParams
+from .stiffness import (
+    STIFFNESS_P0_MPA,
+    joint_stiffness,
+    pressure_independent_share,
+    stiffness_markdown,
+    stiffness_ratio,
+)
 
 __all__ = ["TARGETS", "Evaluation", "evaluate", "check", "check_table", "cost", "calibrate",
            "rounded", "fitted_values", "FITTED", "CAL_START", "AUTH_FREQS_HZ", "AUTH_LOADS_KG",
@@ -61,7 +72,16 @@ TARGETS = {
     "mean_bsum": (_T2["mean"]["b1"] + _T2["mean"]["b2"], 0.20),  # +-20 %
     # authority: u = 0.7 sin(2 pi f t) MPa open loop, amplitude at least
     "authority_deg": 22.0,
+    # the stiffness that P0 sets (pamsim.plant.stiffness): k(0.4) / k(0.2) at least, and
+    # the pressure-independent share at 0.2 MPa at most
+    "stiffness_ratio": 1.6,
+    "independent_share": 0.30,
 }
+#: Nominal pressures the calibration measures the stiffness at [MPa].
+CAL_STIFFNESS_P0 = (0.0, 0.2, 0.4)
+#: ``closed_loop(params, design_model) -> {scenario: RMSTE [deg]}``: the calibration
+#: cells (DSMC, no load) run on a plant, handed in by the caller.
+ClosedLoop = Callable[[PlantParams, object], dict[str, float]]
 
 
 @dataclass(frozen=True)
@@ -73,6 +93,8 @@ class Evaluation:
     sd: dict[str, float]
     authority: dict[float, dict[float, float]]  #: load_kg -> {f_hz: amplitude_deg}
     elapsed_s: float
+    stiffness: dict[float, float] = field(default_factory=dict)  #: P0 -> N m/deg
+    closed_loop: dict[str, float] = field(default_factory=dict)  #: scenario -> DSMC RMSTE
 
     @property
     def multisine(self) -> dict:
@@ -92,9 +114,11 @@ def _model_row(res) -> dict:
 
 
 def evaluate(params: PlantParams | None = None, *, seed: int | None = DEFAULT_SEED,
-             authority: bool = True, auth_freqs=AUTH_FREQS_HZ, auth_loads=AUTH_LOADS_KG
+             authority: bool = True, auth_freqs=AUTH_FREQS_HZ, auth_loads=AUTH_LOADS_KG,
+             stiffness_p0=STIFFNESS_P0_MPA, closed_loop: ClosedLoop | None = None
              ) -> Evaluation:
-    """Run the nine experiments (``pamsim identify --plant mujoco``) and the authority."""
+    """Run the nine experiments (``pamsim identify --plant mujoco``), the authority, the
+    stiffness at ``stiffness_p0`` and, if given, ``closed_loop(params, design_model)``."""
     start = time.perf_counter()
     params = params if params is not None else PlantParams()
     rep = run_experiments(PlantFactory("mujoco", 0.0, params, seed))
@@ -105,7 +129,9 @@ def evaluate(params: PlantParams | None = None, *, seed: int | None = DEFAULT_SE
     if authority:
         for load in auth_loads:
             auth[load] = open_loop_authority(load, freqs_hz=auth_freqs, params=params)
-    return Evaluation(rows, mean, sd, auth, time.perf_counter() - start)
+    stiff = joint_stiffness(params, stiffness_p0) if stiffness_p0 else {}
+    loop = closed_loop(params, rep.chosen.fit.model) if closed_loop is not None else {}
+    return Evaluation(rows, mean, sd, auth, time.perf_counter() - start, stiff, loop)
 
 
 def check_table(ev: Evaluation) -> list[tuple[str, str, str, bool]]:
@@ -145,6 +171,12 @@ def check_table(ev: Evaluation) -> list[tuple[str, str, str, bool]]:
         for f, a in amps.items():
             out.append((f"authority {f:g} Hz, {load:g} kg [deg]", f">= {t['authority_deg']}",
                         f"{a:.2f}", a >= t["authority_deg"]))
+    if ev.stiffness:
+        q, share = stiffness_ratio(ev.stiffness), pressure_independent_share(ev.stiffness)
+        out.append(("stiffness k(P0 0.4) / k(P0 0.2)", f">= {t['stiffness_ratio']}",
+                    f"{q:.2f}", q >= t["stiffness_ratio"]))
+        out.append(("pressure-independent share at P0 0.2", f"<= {t['independent_share']}",
+                    f"{share:.3f}", share <= t["independent_share"]))
     return out
 
 
@@ -189,12 +221,27 @@ EVIDENCE_BLOCK = "plant-evidence"
 
 
 def evidence_markdown(ev: Evaluation) -> str:
-    """The evidence of an evaluation: the experiments beside Table 2, the authority and
-    the targets, as the block of docs/plant.md."""
-    return (f"Per experiment, identified as the paper does (default seed):\n\n"
+    """The evidence of an evaluation: the experiments beside Table 2, the authority, the
+    stiffness and the targets, as the block of docs/plant.md."""
+    text = (f"Per experiment, identified as the paper does (default seed):\n\n"
             f"{rows_markdown(ev)}\n\nOpen-loop authority, u = 0.7 sin(2 pi f t) MPa, "
-            f"amplitude [deg]:\n\n{authority_markdown(ev)}\n\nTargets:\n\n"
-            f"{check_markdown(check_table(ev))}\n")
+            f"amplitude [deg]:\n\n{authority_markdown(ev)}\n\n")
+    if ev.stiffness:
+        text += (f"Joint stiffness at dP = 0 (held torques of +-1 and +-2 N m, "
+                 f"`pamsim.plant.stiffness`):\n\n{stiffness_markdown(ev.stiffness)}\n\n")
+    if ev.closed_loop:
+        text += f"{closed_loop_markdown(ev.closed_loop)}\n\n"
+    return text + f"Targets:\n\n{check_markdown(check_table(ev))}\n"
+
+
+def closed_loop_markdown(rmste: dict[str, float]) -> str:
+    """The calibration cells: DSMC without load (delay law) beside Table 4."""
+    lines = ["Closed loop, the calibration cells (DSMC, no load, `pamsim validate`):", "",
+             "| scenario | plant RMSTE [deg] | Table 4 [deg] | ratio |", "|---|---|---|---|"]
+    for sid, r in rmste.items():
+        ref = paper_data.TABLE4[sid]["dsmc"]["rmste_deg"]
+        lines.append(f"| {sid} | {r:.2f} | {ref:.2f} | {r / ref:.2f} |")
+    return "\n".join(lines)
 
 
 def check_markdown(rows) -> str:
@@ -209,37 +256,35 @@ def check_markdown(rows) -> str:
 #: transport delay is fitted apart, in whole physics steps (1 ms: MuJoCo's delay is
 #: zero-order held at the physics rate), after the simplex search.
 FITTED = (
+    ("tondu_k_rise", "log", 0.01),           # the free contraction is steep in k: small steps
+    ("tondu_k_pressure_mpa", "log", 0.03),
     ("return_stiffness_nm_per_rad", "log", 0.10),
-    ("return_saturation_deg", "log", 0.10),
-    ("return_linear_share", "logit", 0.30),
     ("link_mass_kg", "log", 0.10),
     ("joint_damping_nms_per_rad", "log", 0.15),
+    ("muscle_damping_ns_per_m_mpa", "log", 0.15),
     ("tanh_friction_nm", "log", 0.15),
-    ("tanh_friction_rate_rad_s", "log", 0.15),
-    ("hysteresis_preslip_m", "log", 0.15),  # the first element's; the others in proportion
+    ("hysteresis_frac", "log", 0.15),
 )
 
 #: Pre-slip travels of the Maxwell-slip elements relative to the first one [-]
 #: (the chosen 0.3 : 1 : 3 spread of the earlier plant, kept when the first is fitted).
 PRESLIP_RATIOS = (1.0, 10.0 / 3.0, 10.0)
 
-#: Where the calibration starts (docs/plant.md derives each value): the link mass
-#: from Table 2's b1 + b2 (torque per inertia, G/J ~ 65 rad/s^2 per MPa with G = 40 N m
-#: per MPa), the spring from the dc gain and wn, the damping of zeta split between the
-#: viscous part and the regularised friction, omega_s just above the peak velocity of
-#: the 0.2 MPa identification sines, the transport delay from d = 22 less the lag the
-#: valve and the dynamics add, pre-slip travels three times the earlier ones.
+#: Where the calibration starts (docs/plant.md): the end of earlier runs of this fit
+#: (with the muscles' tangent in length only, the first without the margin term),
+#: started from a short exploratory fit of the same cost from a start derived by hand
+#: (the free contractions from the multisine's dc gain and the reach, the link mass
+#: from wn, the damping from zeta).
 CAL_START = {
-    "return_stiffness_nm_per_rad": 50.0,
-    "return_saturation_deg": 10.0,
-    "return_linear_share": 0.4,
-    "link_mass_kg": 8.9,
-    "joint_damping_nms_per_rad": 4.5,
-    "tanh_friction_nm": 3.5,
-    "tanh_friction_rate_rad_s": 0.8,
-    "hysteresis_preslip_m": tuple(0.9e-3 * r for r in PRESLIP_RATIOS),
-    "transport_delay_s": 0.093,
-    "hysteresis_frac": 0.025,
+    "tondu_k_rise": 0.23784,
+    "tondu_k_pressure_mpa": 1.3903,
+    "return_stiffness_nm_per_rad": 2.5179,
+    "link_mass_kg": 2.0121,
+    "joint_damping_nms_per_rad": 1.4488,
+    "muscle_damping_ns_per_m_mpa": 1430.0,
+    "tanh_friction_nm": 0.30928,
+    "hysteresis_frac": 0.016323,
+    "transport_delay_s": 0.097,
 }
 
 #: Margins the calibration aims for inside each tolerance, so that a change of seed
@@ -248,6 +293,11 @@ AUTH_AIM_DEG = 23.5      # authority aimed at [deg] (target 22)
 D_AIM = 4                # every d within 22 +- 4 aimed at (target +- 6)
 SD_AIM = 0.75            # SDs aimed at below 0.75 of their bound
 B1_AIM = (0.40, 0.60)    # b1 share aimed at (target 0.35-0.65)
+MODEL_AIM = 0.8          # multisine dc, wn, zeta aimed within 0.8 of their tolerances
+SHARE_AIM = 0.27         # pressure-independent share aimed at (target <= 0.30)
+RATIO_AIM = 1.75         # k(0.4) / k(0.2) aimed at (target >= 1.6)
+LOOP_AIM = 1.25          # calibration cells aimed within 0.8-1.25x Table 4 (target band
+LOOP_TOL = 1.3           # 0.67-1.5x); a further 1.3x costs as much as a missed target
 #: Physics step the transport delay is quantised to [s] and how far the delay
 #: search goes either side of the simplex's delay [steps].
 DELAY_STEP_S = 0.001
@@ -286,6 +336,7 @@ def cost(ev: Evaluation) -> float:
         c += ((v / ref - 1.0) / tol) ** 2 if math.isfinite(v) else 100.0
     ref, tol = t["ms_zeta"]
     c += ((ms["zeta"] - ref) / tol) ** 2 if math.isfinite(ms["zeta"]) else 100.0
+    c += _margin_cost(ms)
     lo, hi = B1_AIM
     c += (max(0.0, lo - ms["b1_share"], ms["b1_share"] - hi) / 0.05) ** 2
     c += max(0.0, ms["rmse"] / t["ms_rmse"] - 0.5) ** 2 + max(0.0, ms["max_err"] / t["ms_max"]
@@ -303,7 +354,40 @@ def cost(ev: Evaluation) -> float:
     for amps in ev.authority.values():
         for a in amps.values():
             c += max(0.0, AUTH_AIM_DEG - a) ** 2
+    c += _stiffness_cost(ev) + _closed_loop_cost(ev)
     return float(c) if math.isfinite(c) else 1e6
+
+
+def _margin_cost(ms: dict) -> float:
+    """A steep cost beyond MODEL_AIM of the multisine model's tolerances, so that what
+    else the cost weighs (the closed loop) cannot push the model onto a bound."""
+    t = TARGETS
+    c = 0.0
+    for key, tgt in (("dc", "ms_dc"), ("wn", "ms_wn")):
+        ref, tol = t[tgt]
+        if math.isfinite(ms[key]):
+            c += 50.0 * max(0.0, abs(ms[key] / ref - 1.0) / tol - MODEL_AIM) ** 2
+    ref, tol = t["ms_zeta"]
+    if math.isfinite(ms["zeta"]):
+        c += 50.0 * max(0.0, abs(ms["zeta"] - ref) / tol - MODEL_AIM) ** 2
+    return c
+
+
+def _stiffness_cost(ev: Evaluation) -> float:
+    if not ev.stiffness:
+        return 0.0
+    share = pressure_independent_share(ev.stiffness)
+    ratio = stiffness_ratio(ev.stiffness)
+    return ((max(0.0, share - SHARE_AIM) / 0.02) ** 2
+            + (max(0.0, RATIO_AIM - ratio) / 0.05) ** 2)
+
+
+def _closed_loop_cost(ev: Evaluation) -> float:
+    """The calibration cells' log distance from Table 4 beyond LOOP_AIM either way, a
+    further factor LOOP_TOL counting 1."""
+    band = math.log(LOOP_AIM)
+    return sum((max(0.0, abs(math.log(r / paper_data.TABLE4[sid]["dsmc"]["rmste_deg"]))
+                    - band) / math.log(LOOP_TOL)) ** 2 for sid, r in ev.closed_loop.items())
 
 
 def fitted_values(p: PlantParams) -> dict:
@@ -317,8 +401,8 @@ def fitted_values(p: PlantParams) -> dict:
 
 def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_START,
               maxfev: int = 300, polish_fev: int = 60, seed: int | None = DEFAULT_SEED,
-              progress: Callable[[int, float, PlantParams | None], None] | None = None
-              ) -> PlantParams:
+              progress: Callable[[int, float, PlantParams | None], None] | None = None,
+              closed_loop: ClosedLoop | None = None) -> PlantParams:
     """Fit the :data:`FITTED` parameters and the transport delay over the nine
     experiments and the authority; returns ``params`` with them replaced.
 
@@ -332,6 +416,7 @@ def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_STA
     ``start`` (default :data:`CAL_START`) sets the starting values (and the fixed
     hysteresis share); ``None`` starts from ``params``. ``progress(n, best_cost,
     improved)`` is called after every evaluation (``improved`` is the new best, or None).
+    ``closed_loop`` (see :func:`evaluate`) adds the calibration cells to the cost.
     """
     from scipy.optimize import minimize  # heavy: kept off the import path of pamsim
 
@@ -344,7 +429,8 @@ def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_STA
     def score(p: PlantParams) -> float:
         n[0] += 1
         try:
-            c = cost(evaluate(p, seed=seed))
+            c = cost(evaluate(p, seed=seed, stiffness_p0=CAL_STIFFNESS_P0,
+                              closed_loop=closed_loop))
         except (ValueError, RuntimeError):  # an unusable plant: a fit or physics failure
             c = 1e6
         improved = c < best["c"]
@@ -377,9 +463,10 @@ def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_STA
     return best["p"]
 
 
-def rounded(p: PlantParams, digits: int = 4) -> PlantParams:
+def rounded(p: PlantParams, digits: int = 5) -> PlantParams:
     """``p`` with the fitted values rounded to ``digits`` significant digits (the
-    defaults are written this way) and the delay to whole physics steps."""
+    defaults are written this way; five, because the free contraction is steep in
+    k's rise) and the delay to whole physics steps."""
     ch = {}
     def r(x: float) -> float:
         return float(f"{x:.{digits}g}")

@@ -12,8 +12,8 @@ import math
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..resources import RIG_XML_NAME, SCENE_XML_NAME, mjcf_dir
 from ..pressure import P0_MPA
+from ..resources import RIG_XML_NAME, SCENE_XML_NAME, mjcf_dir
 from ..units import MPA
 from .params import PlantParams
 
@@ -87,11 +87,13 @@ def build_model(params: PlantParams, load_kg: float = 0.0, physics_dt: float = 0
     mujoco.mj_forward(model, data)
     l_ten0 = float(data.ten_length[0])
     f = params.force
-    # F = -(g0 + g1 L) P, the tangent of A0 c(y, P) at y_N and Table 1's P0 (the plant
-    # replaces it with the tangent at the current length and pressure every period)
+    # F = -(g0 + g1 L) P + bias, the tangent of the tension A0 P c(y, P) in length and
+    # pressure at y_N and Table 1's P0 (the plant replaces it with the tangent at the
+    # current length and pressure every period)
     p0 = P0_MPA * MPA
-    c, dc = f.c(f.yn_m, p0), f.dc_dy(f.yn_m, p0)
+    c, dc, cp = f.c(f.yn_m, p0), f.dc_dy(f.yn_m, p0), f.dc_dp(f.yn_m, p0)
     for i in range(2):
-        model.actuator_gainprm[i, 0] = -f.area_m2 * (c - dc * l_ten0)
+        model.actuator_gainprm[i, 0] = -f.area_m2 * (c + cp * p0 - dc * l_ten0)
         model.actuator_gainprm[i, 1] = -f.area_m2 * dc
+        model.actuator_biasprm[i, 0] = f.area_m2 * cp * p0 * p0
     return model, l_ten0

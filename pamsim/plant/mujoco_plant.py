@@ -446,13 +446,17 @@ class Plant:
         d.qfrc_applied[0] = tau + self._tau_ext
 
     def _set_gain(self, i: int, y_m: float, p_pa: float, slip: float) -> None:
-        """Actuator ``i``'s affine gain: the tangent of ``A0 c(y, P)`` at ``y_m``, the
-        slip elements' tension per pascal ``slip`` [N/Pa] and the muscle's damping."""
-        f, g = self._f, self.model.actuator_gainprm[i]
-        c, dc = f.c(y_m, p_pa), f.dc_dy(y_m, p_pa)
-        g[0] = -f.area_m2 * (c - dc * (y_m + self._cable[i])) - slip
+        """Actuator ``i``'s affine gain and bias: the tangent of the tension ``A0 P c(y, P)``
+        in length and pressure at ``(y_m, p_pa)``, ``A0 ((c + P_k c_P) P - c_P P_k^2)``
+        with its slope in length, plus the slip elements' tension per pascal ``slip``
+        [N/Pa] and the muscle's damping."""
+        f, m = self._f, self.model
+        g, h = m.actuator_gainprm[i], m.actuator_biasprm[i]
+        c, dc, cp = f.c(y_m, p_pa), f.dc_dy(y_m, p_pa), f.dc_dp(y_m, p_pa)
+        g[0] = -f.area_m2 * (c + cp * p_pa - dc * (y_m + self._cable[i])) - slip
         g[1] = -f.area_m2 * dc
         g[2] = -self._b_per_pa
+        h[0] = f.area_m2 * cp * p_pa * p_pa
 
     def _raise_warning(self) -> None:
         for i, n in enumerate(self._warning.tolist()):

@@ -19,8 +19,9 @@ constant-k law. Near the free contraction, as Table 1 puts the muscles at ``P0``
 force is small and its slope in length large: the muscles' own stiffness then
 dominates the joint's, and it follows the pressures (docs/plant.md).
 
-``c`` is a quadratic in ``y`` at a given pressure; the plant hands MuJoCo its tangent
-at the current length and pressure once per control period (``gaintype="affine"``).
+``c`` is a quadratic in ``y`` at a given pressure; the plant hands MuJoCo the tension's
+tangent in length and pressure at the current length and pressure once per control
+period (``gaintype="affine"`` and an ``affine`` bias).
 
 Hysteresis: a Maxwell-slip model (Vo-Minh et al. 2011) of ``N`` elastic-slip
 elements in parallel with the muscle. Element ``i`` has a pre-slip travel
@@ -83,6 +84,15 @@ class ForceCoeffs:
         k = self.k_of(p_pa)
         s = 1.0 - k * (self.y0_m - y_m) / self.y0_m
         return 2.0 * self.a * k * s / self.y0_m
+
+    def dc_dp(self, y_m: float, p_pa: float) -> float:
+        """``dc/dP`` at fixed length [1/Pa]: k falls with the pressure, so c grows."""
+        if self.k_rise == 0.0:
+            return 0.0
+        eps = (self.y0_m - y_m) / self.y0_m
+        decay = math.exp(-p_pa / self.k_pressure_pa)
+        s = 1.0 - (self.k + self.k_rise * decay) * eps
+        return 2.0 * self.a * s * eps * self.k_rise * decay / self.k_pressure_pa
 
     def free_contraction(self, p_pa: float) -> float:
         """Contraction at which the force vanishes, ``(1 - sqrt(b / a)) / k(P)`` [-]."""

@@ -31,8 +31,11 @@ class PlantParams:
     """
 
     # -- geometry (Section 2, Table 1, Figure 1) --------------------------------------
-    #: Pulley radius R [m]: chosen (Figure 1a shows R, the paper gives no value).
-    pulley_radius_m: float = 0.02
+    #: Pulley radius R [m]: chosen (Figure 1a shows R, the paper gives no value). With
+    #: the muscles' margins to slack it sets only the torque scale (stiffness, inertia,
+    #: damping and friction grow as R^2 when the fit follows); 3 cm keeps the fitted k
+    #: within the 1.1-1.3 the literature uses (docs/plant.md, sensitivity).
+    pulley_radius_m: float = 0.03
     #: Deflated muscle length y0 [m] (Table 1: 22 in).
     deflated_length_m: float = paper_data.TABLE1["y0_in"] * INCH
     #: Nominal muscle length y_N at theta = 0 [m] (Table 1: 15 in).
@@ -42,17 +45,22 @@ class PlantParams:
     #: Cable between anchor and muscle at theta = 0 [m]: chosen (rig.xml).
     cable_length_m: float = 0.1
     # -- force law (Tondu and Lopez 2000) ----------------------------------------------
-    #: Initial braid angle alpha0 [deg]: 20 deg (a = 22.6, b = 8.55), the upper end of
-    #: the literature's 20-25 deg that still leaves force at Table 1's 31.8 % nominal
-    #: contraction (docs/plant.md).
+    #: Initial braid angle alpha0 [deg]: 20 deg (a = 22.6, b = 8.55, ideal maximum
+    #: contraction 38.6 %), the lower end of the literature's 20-25 deg: the one that
+    #: leaves room for Table 1's 31.8 % nominal contraction with k in 1.1-1.3.
     braid_angle_deg: float = 20.0
-    #: Tondu-Lopez k at high pressure, k_inf [-] (see tondu_k_rise).
+    #: Tondu-Lopez k at high pressure, k_inf [-]: 1, the ideal braid, which the muscle
+    #: approaches as the pressure outweighs the inner tube's elasticity (Tondu, J. Intell.
+    #: Mater. Syst. Struct. 23, 2012); chosen.
     tondu_k: float = 1.0
-    #: Rise of k towards low pressure, k(P) = k_inf + k_rise exp(-P / P_k) [-]: 0 is the
-    #: constant-k law.
-    tondu_k_rise: float = 0.0
-    #: Pressure scale P_k of the fall of k [MPa].
-    tondu_k_pressure_mpa: float = 1.0
+    #: Rise of k towards low pressure, k(P) = k_inf + k_rise exp(-P / P_k) [-]: fitted
+    #: (pamsim plant fit). k(0.2 MPa) = 1.21, k(0.9 MPa) = 1.12, inside the 1.1-1.3 that
+    #: Tondu and Lopez (IEEE Control Systems 20(2), 2000) and later users report; the
+    #: free contraction then grows from 32.0 % at 0.2 MPa (Table 1's 31.8 % is 1.7 deg
+    #: short of slack) to 34.3 % at 0.9 MPa. 0 is the constant-k law.
+    tondu_k_rise: float = 0.23784
+    #: Pressure scale P_k of the fall of k [MPa]: fitted (pamsim plant fit).
+    tondu_k_pressure_mpa: float = 1.3903
     # -- valve (SMC ITV2030-212S) and tube --------------------------------------------
     #: Filling time constant [s]: ITV-class regulators settle within about 0.1 s; kept
     #: at 10 ms so the dead time lives in the transport delay (docs/plant.md).
@@ -61,38 +69,44 @@ class PlantParams:
     valve_tau_exhaust_s: float = 0.015
     #: Transport delay of valve electronics and tube [s]: fitted (pamsim plant fit: d = 22
     #: on the multisine, every experiment's d and their mean).
-    transport_delay_s: float = 0.093
+    transport_delay_s: float = 0.097
     #: Upper end of the valve's output range [MPa] (ITV2030-212S: 0.9 MPa).
     p_max_mpa: float = P_MAX_MPA
     # -- hysteresis (Maxwell-slip, Vo-Minh 2011) ---------------------------------------
-    #: Total slip force as a fraction of the nominal force A0 c0 P [-]: 0.025 gives a
-    #: force loop 5 % wide, the lower end of the 5-15 % reported for braided McKibbens;
-    #: at 0.05 the stuck elements stiffen the small-amplitude multisine so much more than
-    #: the larger experiments that no calibration reconciles them (docs/plant.md).
-    hysteresis_frac: float = 0.025
+    #: Total slip force as a share of the pressure force on the cross-section, h A0 P
+    #: [-]: fitted (pamsim plant fit). Near the free contraction the muscle's own force
+    #: is only a few times h A0 P, so its force loops are 10-30 % wide there (the 5-15 %
+    #: reported for braided McKibbens is for the working range); docs/plant.md.
+    hysteresis_frac: float = 0.016323
     #: Multiplier on hysteresis_frac for sweeps (0 switches hysteresis off) [-].
     hysteresis_scale: float = 1.0
     #: Share of the slip force per element [-]: chosen, three elements as in Capace 2019.
     hysteresis_weights: tuple[float, ...] = (0.5, 0.3, 0.2)
-    #: Pre-slip travel per element [m]: the first fitted (pamsim plant fit), the others
-    #: kept in the chosen 1 : 3.33 : 10 spread; 0.85-8.5 mm against a stroke of R theta
-    #: = +-7 mm at +-20 deg, so loops round off over the sines' and steps' amplitudes.
-    hysteresis_preslip_m: tuple[float, ...] = (0.8475e-3, 2.825e-3, 8.475e-3)
+    #: Pre-slip travel per element [m]: chosen, 3-30 mm against a stroke of R theta =
+    #: +-10 mm at +-20 deg, so loops round off over the sines' and steps' amplitudes
+    #: (shorter ones stiffen the multisine and make stick-slip, docs/plant.md).
+    hysteresis_preslip_m: tuple[float, ...] = (3.0e-3, 10.0e-3, 30.0e-3)
     # -- joint, return spring, link ----------------------------------------------------
-    #: Small-signal stiffness of the return spring [N m/rad]: fitted (pamsim plant fit).
-    return_stiffness_nm_per_rad: float = 54.52
+    #: Stiffness of the pressure-independent return spring [N m/rad]: fitted (pamsim
+    #: plant fit) with its share of the joint's stiffness at P0 = 0.2 MPa held below
+    #: 0.3 (what the empty muscles' bladders, the cables and the leg dummy keep).
+    return_stiffness_nm_per_rad: float = 2.5179
     #: Saturation angle theta_s of the return spring's saturating part,
-    #: S = K (s theta + (1 - s) theta_s tanh(theta / theta_s)) [deg]: fitted (pamsim plant
-    #: fit: the open-loop reach at 0.2 Hz and the steps); math.inf makes the spring linear.
-    return_saturation_deg: float = 10.24
+    #: S = K (s theta + (1 - s) theta_s tanh(theta / theta_s)) [deg]: inf, a linear spring
+    #: (the reach comes from the muscles now); kept for sweeps.
+    return_saturation_deg: float = math.inf
     #: Share s of the return spring that stays linear [-] (see return_saturation_deg):
-    #: fitted (pamsim plant fit); 0 is a purely saturating spring.
-    return_linear_share: float = 0.2519
-    #: Viscous damping at the joint [N m s/rad]: fitted (pamsim plant fit).
-    joint_damping_nms_per_rad: float = 4.017
-    #: Viscous damping of each muscle per MPa of its pressure, B = b P [N s/m/MPa]: at the
-    #: joint R^2 b (P_A + P_P), so it follows the pressures as the muscles' stiffness does.
-    muscle_damping_ns_per_m_mpa: float = 0.0
+    #: 1 (linear); 0 is a purely saturating spring.
+    return_linear_share: float = 1.0
+    #: Viscous damping at the joint (bearing, leg dummy) [N m s/rad]: fitted (pamsim
+    #: plant fit).
+    joint_damping_nms_per_rad: float = 1.4488
+    #: Viscous damping of each muscle per MPa of its pressure, B = b P [N s/m/MPa]: fitted
+    #: (pamsim plant fit). It acts through the muscle's tension, so a slack muscle has
+    #: none, and it follows the pressures as the muscle's stiffness does; 0.3-1.3 N s/mm
+    #: over 0.2-0.9 MPa, below the 1.6-2.9 N s/mm of the three-element models (Reynolds
+    #: et al., Ann. Biomed. Eng. 31, 2003).
+    muscle_damping_ns_per_m_mpa: float = 1430.0
     #: Coulomb friction at the joint [N m] (MuJoCo joint ``frictionloss``): 0, off. Sharp
     #: Coulomb friction makes the multisine's identified model depend on stick-slip, not
     #: on the dynamics (docs/plant.md); kept as a MuJoCo-native lever for sweeps.
@@ -102,17 +116,18 @@ class PlantParams:
     #: Czerniecki and Hannaford, IEEE/ASME AIM 1999), the tanh regularisation is the
     #: standard smooth Coulomb model (Andersson, Soderberg and Bjorklund, Tribology
     #: International 40, 2007); fitted (pamsim plant fit). 0 switches it off.
-    tanh_friction_nm: float = 3.983
+    tanh_friction_nm: float = 0.30928
     #: Its velocity scale omega_s [rad/s]: viscous ``F / omega_s`` below, Coulomb ``F``
-    #: above: fitted (pamsim plant fit).
-    tanh_friction_rate_rad_s: float = 0.7163
+    #: above: chosen (40 deg/s, between the multisine's and the tracking sines' speeds).
+    tanh_friction_rate_rad_s: float = 0.7
     #: Link mass (bar with a leg dummy) [kg]: fitted (pamsim plant fit; it sets the torque
     #: per inertia that Table 2's b1 + b2 measure).
-    link_mass_kg: float = 9.064
+    link_mass_kg: float = 2.0121
     #: Link length [m]: chosen (a uniform bar from the axis, shank-like).
     link_length_m: float = 0.45
-    #: Distance of the load site from the axis [m]: chosen.
-    load_arm_m: float = 0.4
+    #: Distance of the load site from the axis [m]: chosen (a 2.5 kg mass clamped on the
+    #: link); what it does to the loop is its inertia against the link's: docs/plant.md.
+    load_arm_m: float = 0.15
     #: Pulley mass [kg]: chosen (aluminium, 40 mm x 50 mm).
     pulley_mass_kg: float = 0.3
     #: Gravity [m/s^2]; the rig is mounted flat (joint axis vertical, rig.xml), so it

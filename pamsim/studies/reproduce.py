@@ -23,7 +23,7 @@ from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS
-from . import variants
+from . import validate, variants
 from .report import GAITS, SINES, paper_row, plot_bars, plot_group, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
@@ -125,6 +125,7 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
                 pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
                 pbar.update(1)
         auth = {load: f.result() for load, f in auth_futures.items()}
+        val_md, _, val_doc = validate.report_part(img, params, map_fn=pool.map)
     rows, retuned_rows, baseline_rows, variant_rows = [], [], [], []
     cols, vcols, warm = {}, {}, {}
     for spec, doc, keep, meta in results:
@@ -151,10 +152,10 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     md = results_markdown(table2_markdown(ident), rows, retuned_rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth, baseline_rows,
                           variants.markdown(rows, variant_rows, figures))
-    (out_dir / "results.md").write_text(md)
+    (out_dir / "results.md").write_text(md.rstrip("\n") + "\n\n" + val_md)
     doc = {"identification": ident.to_json_dict(), "rows": rows, "wall_s": wall}
     full = {**doc, "retuned_rows": retuned_rows,
             "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES},
-            "baseline_rows": baseline_rows, "variant_rows": variant_rows}
+            "baseline_rows": baseline_rows, "variant_rows": variant_rows, "validation": val_doc}
     (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
     return doc
