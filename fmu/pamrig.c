@@ -253,23 +253,24 @@ static double c_of(const pamrig_force *f, double y_m, double p_pa)
     return f->a * s * s - f->b;
 }
 
-/* ForceCoeffs.dc_dy: dc/dy at fixed pressure [1/m] */
-static double dc_of(const pamrig_force *f, double y_m, double p_pa)
+/* ForceCoeffs.tangent: c, dc/dy [1/m] and dc/dP [1/Pa] in one pass */
+static void tangent(const pamrig_force *f, double y_m, double p_pa, double *c, double *dc,
+                    double *cp)
 {
-    double k = k_of(f, p_pa);
-    double s = 1.0 - k * (f->y0_m - y_m) / f->y0_m;
-    return 2.0 * f->a * k * s / f->y0_m;
-}
-
-/* ForceCoeffs.dc_dp: dc/dP at fixed length [1/Pa] */
-static double dcp_of(const pamrig_force *f, double y_m, double p_pa)
-{
-    double eps, decay, s;
-    if (f->k_rise == 0.0) return 0.0;
-    eps = (f->y0_m - y_m) / f->y0_m;
-    decay = exp(-p_pa / f->k_pressure_pa);
-    s = 1.0 - (f->k + f->k_rise * decay) * eps;
-    return 2.0 * f->a * s * eps * f->k_rise * decay / f->k_pressure_pa;
+    double eps = (f->y0_m - y_m) / f->y0_m;
+    double k, dk, s;
+    if (f->k_rise == 0.0) {
+        k = f->k;
+        dk = 0.0;
+    } else {
+        double decay = exp(-p_pa / f->k_pressure_pa);
+        k = f->k + f->k_rise * decay;
+        dk = f->k_rise * decay / f->k_pressure_pa;
+    }
+    s = 1.0 - k * eps;
+    *c = f->a * s * s - f->b;
+    *dc = 2.0 * f->a * k * s / f->y0_m;
+    *cp = 2.0 * f->a * s * eps * dk;
 }
 
 /* Plant._set_gain: actuator i's affine gain and bias, the tangent of the tension
@@ -280,7 +281,8 @@ static void set_gain(pamrig *r, int i, double y_m, double p_pa, double slip)
     const pamrig_force *f = &r->cfg.force;
     double *g = &r->m->actuator_gainprm[i * mjNGAIN];
     double *h = &r->m->actuator_biasprm[i * mjNBIAS];
-    double c = c_of(f, y_m, p_pa), dc = dc_of(f, y_m, p_pa), cp = dcp_of(f, y_m, p_pa);
+    double c, dc, cp;
+    tangent(f, y_m, p_pa, &c, &dc, &cp);
     g[0] = -f->area_m2 * (c + cp * p_pa - dc * (y_m + r->cable[i])) - slip;
     g[1] = -f->area_m2 * dc;
     g[2] = -r->b_per_pa;

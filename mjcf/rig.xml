@@ -31,7 +31,7 @@
       <!-- frictionloss: sharp Coulomb friction [N m], off (pamsim.plant.Plant adds the
            regularised friction F tanh(omega / omega_s) in qfrc_applied instead) -->
       <joint type="hinge" axis="0 1 0" range="-1.0471975512 1.0471975512"
-        stiffness="2.5179" damping="1.4488" frictionloss="0" armature="0"/>
+        stiffness="2.5484" damping="1.3367" frictionloss="0" armature="0"/>
       <default class="visual">
         <geom group="2" contype="0" conaffinity="0"/>
       </default>
@@ -62,10 +62,10 @@
              0-0.9 MPa: ITV2030-212S set-pressure range [Pa]. delay: valve electronics
              and tube [s], fitted by pamsim plant fit (d = 22 samples, Table 2). -->
         <general dyntype="filterexact" dynprm="0.010" gaintype="affine"
-          gainprm="0.0159606 -0.0305237 0" biastype="affine" biasprm="26.66814 0 0"
+          gainprm="0.0159559 -0.0305168 0" biastype="affine" biasprm="26.23393 0 0"
           ctrlrange="0 900000"
-          actlimited="true" actrange="0 900000" forcerange="-20000 0" delay="0.097"
-          nsample="99" interp="zoh"/>
+          actlimited="true" actrange="0 900000" forcerange="-20000 0" delay="0.098"
+          nsample="100" interp="zoh"/>
       </default>
     </default>
   </default>
@@ -108,10 +108,10 @@
         <site name="posterior_attach" class="anchor" pos="0 -0.015 -0.0301" size="0.003"/>
         <!-- link: bar with a leg dummy, 0.45 m long (chosen), pointing away from the
              muscles at theta = 0; mass fitted by pamsim plant fit for the torque per
-             inertia of Table 2 (2.0121 kg) -->
+             inertia of Table 2 (1.9503 kg) -->
         <body name="link">
           <geom name="link_bar" class="visual" type="capsule" fromto="0 0 0 0 0 -0.45"
-            size="0.02" mass="2.0121" material="aluminium"/>
+            size="0.02" mass="1.9503" material="aluminium"/>
           <!-- load site 0.15 m from the axis (chosen, docs/plant.md): pamsim.plant adds
                the load mass here (0 kg or 2.5 kg, Section 4.1, or any mass) -->
           <site name="load" pos="0 0 -0.15" size="0.01" group="2" rgba="0.2 0.3 0.8 1"/>

@@ -269,7 +269,7 @@ def test_plant_parameters_beyond_physics_are_refused_or_end_in_one_line(tmp_path
         ([*track, "--plant-params", "heavy.toml"], 2, ["cannot swing even its own link"]),
         ([*track, "--plant-params", "coarse.toml"], 2, ["resolves only", "adc_bits=1"]),
         ([*track, "--plant-params", "mass.toml"], 2, ["MuJoCo cannot build the rig"]),
-        ([*track, "--plant-params", "tondu.toml"], 1, ["unstable", "plant parameters"]),
+        ([*track, "--plant-params", "tondu.toml"], 2, ["tondu_k=1000000.0", "slack"]),
         ([*track, "--plant-params", "sat.toml"], 0, []),  # a step-like spring: it runs
     ], tmp_path)
 

@@ -19,7 +19,7 @@ from pamsim.plant.params_file import load_params, save_params
 from pamsim.plant.record_fit import Record, check_records, fit_records, simulate
 
 #: How the round trip moves each fitted parameter (up to +-20 %), and the delay.
-#: k's rise moves the muscles' free contraction steeply (1 % is about a degree of slack
+#: k's rise moves the muscles' free contraction steeply (1 % is about 0.6 deg of slack
 #: at P0), so it and its pressure scale move less than the others.
 PERTURBATION = {"tondu_k_rise": 1.01, "tondu_k_pressure_mpa": 1.05,
                 "return_stiffness_nm_per_rad": 1.15, "link_mass_kg": 0.82,

@@ -10,10 +10,12 @@ and the anterior muscle at full pressure (stretched by ``R A``) pull back togeth
 A heavier load than the one that balances it overshoots the reference whatever
 any controller does, and no scenario can be tracked.
 
-With the default :class:`~pamsim.plant.PlantParams` this is about 375 kg; the
-open-loop authority (:func:`pamsim.plant.authority.authority`) agrees: driven
-with the whole input at 0.2 Hz, the plant still swings about 24 deg with 375 kg
-and only about 16 deg with 600 kg (tests/test_capacity.py checks the two sides).
+With the default :class:`~pamsim.plant.PlantParams` this is about 1600 kg (at the
+end of the swing the stretched anterior muscle pulls hard: it is far from its free
+contraction there); the open-loop authority
+(:func:`pamsim.plant.authority.authority`) agrees: driven with the whole input at
+0.2 Hz, the plant still swings about 26 deg with 0.9 times the limit and only about
+15 deg with 1.6 times it (tests/test_capacity.py checks the two sides).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ __all__ = ["max_load_kg", "check_load"]
 def max_load_kg(params: PlantParams | None = None) -> float:
     """Heaviest load [kg] the muscles can turn around at the ends of the slowest scenario.
 
-    >>> 300 < max_load_kg() < 450
+    >>> 1000 < max_load_kg() < 2500
     True
     """
     p = params or PlantParams()

@@ -131,6 +131,9 @@ class Plant:
         self._nsub = int(nsub)
         self.model, _ = build_model(self.params, self.load_kg, self.physics_dt)
         self.data = mujoco.MjData(self.model)
+        # views of the actuators' gain and bias parameters, rewritten every period
+        self._gain = [self.model.actuator_gainprm[i] for i in range(2)]
+        self._bias = [self.model.actuator_biasprm[i] for i in range(2)]
         self._gravity_moment: float | None = None
         p = self.params
         self._f = p.force
@@ -140,17 +143,7 @@ class Plant:
         self._radius = p.pulley_radius_m
         # the cable of each tendon, its length beyond the muscle's (set at reset)
         self._cable = [0.0, 0.0]
-        self._k_ret = p.return_stiffness_nm_per_rad
-        self._theta_sat = (None if math.isinf(p.return_saturation_deg)
-                           else p.return_saturation_deg * DEG)
-        self._k_lin = p.return_linear_share * self._k_ret
-        self._k_sat = self._k_ret - self._k_lin
-        self._tanh_f = p.tanh_friction_nm
-        self._c_visc = p.joint_damping_nms_per_rad
-        # the muscles' own damping per pascal of pressure [N s/m/Pa]: a velocity term of
-        # the actuator's gain, so a slack muscle (clamped by forcerange) has none
-        self._b_per_pa = p.muscle_damping_ns_per_m_mpa / MPA
-        self._tanh_inv_w = 1.0 / p.tanh_friction_rate_rad_s
+        self._joint_constants(p)
         self._tau = (p.valve_tau_fill_s, p.valve_tau_exhaust_s)
         self._ring = max(int(math.ceil(p.transport_delay_s / self.ts)) + 2, 2)
         # the delay in physics steps as MuJoCo's zero-order-held history applies it:
@@ -167,6 +160,20 @@ class Plant:
         self._code_max = 2 ** (p.adc_bits - 1) - 1
         self._v_mid = 0.5 * p.pot_excitation_v
         self.reset()
+
+    def _joint_constants(self, p: PlantParams) -> None:
+        """The spring's, the damping's and the friction's constants (Plant.__init__)."""
+        self._k_ret = p.return_stiffness_nm_per_rad
+        self._theta_sat = (None if math.isinf(p.return_saturation_deg)
+                           else p.return_saturation_deg * DEG)
+        self._k_lin = p.return_linear_share * self._k_ret
+        self._k_sat = self._k_ret - self._k_lin
+        self._tanh_f = p.tanh_friction_nm
+        self._c_visc = p.joint_damping_nms_per_rad
+        # the muscles' own damping per pascal of pressure [N s/m/Pa]: a velocity term of
+        # the actuator's gain, so a slack muscle (clamped by forcerange) has none
+        self._b_per_pa = p.muscle_damping_ns_per_m_mpa / MPA
+        self._tanh_inv_w = 1.0 / p.tanh_friction_rate_rad_s
 
     # -- public API --------------------------------------------------------------------
     def reset(self, theta0_deg: float = 0.0) -> float:
@@ -450,9 +457,8 @@ class Plant:
         in length and pressure at ``(y_m, p_pa)``, ``A0 ((c + P_k c_P) P - c_P P_k^2)``
         with its slope in length, plus the slip elements' tension per pascal ``slip``
         [N/Pa] and the muscle's damping."""
-        f, m = self._f, self.model
-        g, h = m.actuator_gainprm[i], m.actuator_biasprm[i]
-        c, dc, cp = f.c(y_m, p_pa), f.dc_dy(y_m, p_pa), f.dc_dp(y_m, p_pa)
+        f, g, h = self._f, self._gain[i], self._bias[i]
+        c, dc, cp = f.tangent(y_m, p_pa)
         g[0] = -f.area_m2 * (c + cp * p_pa - dc * (y_m + self._cable[i])) - slip
         g[1] = -f.area_m2 * dc
         g[2] = -self._b_per_pa

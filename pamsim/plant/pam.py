@@ -94,6 +94,19 @@ class ForceCoeffs:
         s = 1.0 - (self.k + self.k_rise * decay) * eps
         return 2.0 * self.a * s * eps * self.k_rise * decay / self.k_pressure_pa
 
+    def tangent(self, y_m: float, p_pa: float) -> tuple[float, float, float]:
+        """``(c, dc/dy, dc/dP)`` at ``(y_m, p_pa)`` in one pass (as :meth:`c`,
+        :meth:`dc_dy` and :meth:`dc_dp` give them) [-], [1/m], [1/Pa]."""
+        eps = (self.y0_m - y_m) / self.y0_m
+        if self.k_rise == 0.0:
+            k, dk = self.k, 0.0
+        else:
+            decay = math.exp(-p_pa / self.k_pressure_pa)
+            k, dk = self.k + self.k_rise * decay, self.k_rise * decay / self.k_pressure_pa
+        s = 1.0 - k * eps
+        return (self.a * s * s - self.b, 2.0 * self.a * k * s / self.y0_m,
+                2.0 * self.a * s * eps * dk)
+
     def free_contraction(self, p_pa: float) -> float:
         """Contraction at which the force vanishes, ``(1 - sqrt(b / a)) / k(P)`` [-]."""
         return (1.0 - math.sqrt(self.b / self.a)) / self.k_of(p_pa)

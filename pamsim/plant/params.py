@@ -56,11 +56,11 @@ class PlantParams:
     #: Rise of k towards low pressure, k(P) = k_inf + k_rise exp(-P / P_k) [-]: fitted
     #: (pamsim plant fit). k(0.2 MPa) = 1.21, k(0.9 MPa) = 1.12, inside the 1.1-1.3 that
     #: Tondu and Lopez (IEEE Control Systems 20(2), 2000) and later users report; the
-    #: free contraction then grows from 32.0 % at 0.2 MPa (Table 1's 31.8 % is 1.7 deg
+    #: free contraction then grows from 32.0 % at 0.2 MPa (Table 1's 31.8 % is 1.9 deg
     #: short of slack) to 34.3 % at 0.9 MPa. 0 is the constant-k law.
-    tondu_k_rise: float = 0.23784
+    tondu_k_rise: float = 0.23656
     #: Pressure scale P_k of the fall of k [MPa]: fitted (pamsim plant fit).
-    tondu_k_pressure_mpa: float = 1.3903
+    tondu_k_pressure_mpa: float = 1.4089
     # -- valve (SMC ITV2030-212S) and tube --------------------------------------------
     #: Filling time constant [s]: ITV-class regulators settle within about 0.1 s; kept
     #: at 10 ms so the dead time lives in the transport delay (docs/plant.md).
@@ -69,7 +69,7 @@ class PlantParams:
     valve_tau_exhaust_s: float = 0.015
     #: Transport delay of valve electronics and tube [s]: fitted (pamsim plant fit: d = 22
     #: on the multisine, every experiment's d and their mean).
-    transport_delay_s: float = 0.097
+    transport_delay_s: float = 0.098
     #: Upper end of the valve's output range [MPa] (ITV2030-212S: 0.9 MPa).
     p_max_mpa: float = P_MAX_MPA
     # -- hysteresis (Maxwell-slip, Vo-Minh 2011) ---------------------------------------
@@ -77,7 +77,7 @@ class PlantParams:
     #: [-]: fitted (pamsim plant fit). Near the free contraction the muscle's own force
     #: is only a few times h A0 P, so its force loops are 10-30 % wide there (the 5-15 %
     #: reported for braided McKibbens is for the working range); docs/plant.md.
-    hysteresis_frac: float = 0.016323
+    hysteresis_frac: float = 0.018798
     #: Multiplier on hysteresis_frac for sweeps (0 switches hysteresis off) [-].
     hysteresis_scale: float = 1.0
     #: Share of the slip force per element [-]: chosen, three elements as in Capace 2019.
@@ -90,7 +90,7 @@ class PlantParams:
     #: Stiffness of the pressure-independent return spring [N m/rad]: fitted (pamsim
     #: plant fit) with its share of the joint's stiffness at P0 = 0.2 MPa held below
     #: 0.3 (what the empty muscles' bladders, the cables and the leg dummy keep).
-    return_stiffness_nm_per_rad: float = 2.5179
+    return_stiffness_nm_per_rad: float = 2.5484
     #: Saturation angle theta_s of the return spring's saturating part,
     #: S = K (s theta + (1 - s) theta_s tanh(theta / theta_s)) [deg]: inf, a linear spring
     #: (the reach comes from the muscles now); kept for sweeps.
@@ -100,13 +100,13 @@ class PlantParams:
     return_linear_share: float = 1.0
     #: Viscous damping at the joint (bearing, leg dummy) [N m s/rad]: fitted (pamsim
     #: plant fit).
-    joint_damping_nms_per_rad: float = 1.4488
+    joint_damping_nms_per_rad: float = 1.3367
     #: Viscous damping of each muscle per MPa of its pressure, B = b P [N s/m/MPa]: fitted
     #: (pamsim plant fit). It acts through the muscle's tension, so a slack muscle has
     #: none, and it follows the pressures as the muscle's stiffness does; 0.3-1.3 N s/mm
     #: over 0.2-0.9 MPa, below the 1.6-2.9 N s/mm of the three-element models (Reynolds
     #: et al., Ann. Biomed. Eng. 31, 2003).
-    muscle_damping_ns_per_m_mpa: float = 1430.0
+    muscle_damping_ns_per_m_mpa: float = 1528.0
     #: Coulomb friction at the joint [N m] (MuJoCo joint ``frictionloss``): 0, off. Sharp
     #: Coulomb friction makes the multisine's identified model depend on stick-slip, not
     #: on the dynamics (docs/plant.md); kept as a MuJoCo-native lever for sweeps.
@@ -116,13 +116,13 @@ class PlantParams:
     #: Czerniecki and Hannaford, IEEE/ASME AIM 1999), the tanh regularisation is the
     #: standard smooth Coulomb model (Andersson, Soderberg and Bjorklund, Tribology
     #: International 40, 2007); fitted (pamsim plant fit). 0 switches it off.
-    tanh_friction_nm: float = 0.30928
+    tanh_friction_nm: float = 0.30777
     #: Its velocity scale omega_s [rad/s]: viscous ``F / omega_s`` below, Coulomb ``F``
     #: above: chosen (40 deg/s, between the multisine's and the tracking sines' speeds).
     tanh_friction_rate_rad_s: float = 0.7
     #: Link mass (bar with a leg dummy) [kg]: fitted (pamsim plant fit; it sets the torque
     #: per inertia that Table 2's b1 + b2 measure).
-    link_mass_kg: float = 2.0121
+    link_mass_kg: float = 1.9503
     #: Link length [m]: chosen (a uniform bar from the axis, shank-like).
     link_length_m: float = 0.45
     #: Distance of the load site from the axis [m]: chosen (a 2.5 kg mass clamped on the
@@ -196,6 +196,17 @@ class PlantParams:
             raise ConfigError(f"braid_angle_deg must be below the braid's neutral angle "
                               f"{neutral:.2f} deg (a muscle with a steeper braid pushes "
                               f"instead of pulling), got {self.braid_angle_deg!r}")
+        eps0 = (self.deflated_length_m - self.nominal_length_m) / self.deflated_length_m
+        alpha = math.radians(self.braid_angle_deg)  # (1 - sqrt(b / a)) / k(p_max)
+        k_max = self.tondu_k + self.tondu_k_rise * math.exp(-self.p_max_mpa
+                                                            / self.tondu_k_pressure_mpa)
+        eps_max = (1.0 - 1.0 / (math.sqrt(3.0) * math.cos(alpha))) / k_max
+        if not eps_max > eps0:
+            raise ConfigError(f"the muscles' free contraction at the valve's {self.p_max_mpa:g} "
+                              f"MPa is {eps_max:.1%} (braid_angle_deg={self.braid_angle_deg!r}, "
+                              f"tondu_k={self.tondu_k!r}, tondu_k_rise={self.tondu_k_rise!r}), "
+                              f"not beyond the nominal {eps0:.1%} of Table 1's lengths: the "
+                              f"muscles would be slack at every pressure")
         if self.hysteresis_frac > 1.0:
             raise ConfigError(f"hysteresis_frac is a share of the muscle force and must be in "
                               f"[0, 1], got {self.hysteresis_frac!r}")

@@ -209,8 +209,9 @@ def _from_x(base: PlantParams, x: np.ndarray) -> PlantParams:
     ch = {}
     for (name, kind, _), v in zip(_COORDS, x, strict=True):
         ch[name] = math.exp(v) if kind == "log" else 1.0 / (1.0 + math.exp(-v))
-    first = ch["hysteresis_preslip_m"]
-    ch["hysteresis_preslip_m"] = tuple(first * r for r in PRESLIP_RATIOS)
+    if "hysteresis_preslip_m" in ch:  # the first element's, the others in proportion
+        first = ch["hysteresis_preslip_m"]
+        ch["hysteresis_preslip_m"] = tuple(first * r for r in PRESLIP_RATIOS)
     return dataclasses.replace(base, **ch)
 
 

@@ -36,12 +36,14 @@ __all__ = ["impedance_study", "plot_impedance", "CASES", "STEP_TORQUE_NM",
 #: Scenario tracked.
 SCENARIO = "gait-4s"
 #: Step of external torque [N m] from the start of the second recorded cycle: chosen,
-#: about what 0.1 MPa of differential pressure gives the joint (2 R A0 c0, 40 N m/MPa).
-STEP_TORQUE_NM = 4.0
+#: about what 0.1 MPa of differential pressure gives the joint (9.7 N m/MPa at dP = 0,
+#: docs/plant.md).
+STEP_TORQUE_NM = 1.0
 #: Stiffness and damping of the resisting leg [N m/rad], [N m s/rad]: chosen
-#: (illustrative), about a quarter of the rig's return spring and of its viscous damping.
-LEG_STIFFNESS_NM_PER_RAD = 13.0
-LEG_DAMPING_NMS_PER_RAD = 1.0
+#: (illustrative), about a quarter of the joint's small-signal stiffness at P0 (13.5
+#: N m/rad) and of its viscous damping (docs/plant.md).
+LEG_STIFFNESS_NM_PER_RAD = 3.4
+LEG_DAMPING_NMS_PER_RAD = 0.33
 #: The cases, in the order of the figure.
 CASES = ("free", "step", "spring")
 
