@@ -105,13 +105,11 @@ def stiffness_markdown(stiffness: dict[float, float]) -> str:
 
 def plot_stiffness(stiffness: dict[float, float], path, title: str | None = None) -> None:
     """Stiffness against P0, with the pressure-independent part (P0 = 0) as a line."""
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
+    from ..plotting import GRID, save, subplots
 
     ps = [p for p in stiffness if p > 0]
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    fig, axes = subplots(figsize=(6.0, 4.0))
+    ax = axes[0, 0]
     ax.plot(ps, [stiffness[p] for p in ps], "o-", label="joint, held torques +-1, +-2 N m")
     if 0.0 in stiffness:
         ax.axhline(stiffness[0.0], color="0.5", ls="--",
@@ -121,6 +119,6 @@ def plot_stiffness(stiffness: dict[float, float], path, title: str | None = None
            xlim=(0, max(ps) * 1.05), ylim=(0, max(stiffness.values()) * 1.1),
            title=title or "Joint stiffness set by P0")
     ax.legend(fontsize=8, loc="upper left")
+    ax.grid(**GRID)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)

@@ -27,11 +27,17 @@ from ..trajectories import SCENARIOS
 from .track import LOADS_KG, TrackSpec, design_model, track
 
 __all__ = ["validate", "run_cells", "calibration_rmste", "targets", "markdown", "plot",
-           "report_part", "Cell", "CELLS", "CALIBRATION_ROLE", "HELD_OUT_ROLE", "VARIANT",
+           "report_part", "Cell", "CELLS", "LAW_LABELS", "CALIBRATION_ROLE", "HELD_OUT_ROLE",
+           "VARIANT",
            "CYCLES", "WARMUP_CYCLES", "LAWS", "CELL_KEYS", "FIGURE", "TARGETS"]
 
-#: The laws of Tables 4 and 5, in their column order.
+#: The laws of Tables 4 and 5, in their column order. Both run with the same
+#: dead-time disturbance observer (the delay variant's), DSMC with its sign-function
+#: surface: the report's paper column runs DSMC without the observer instead
+#: (docs/results.md); the calibration and these cells use the one law throughout.
 LAWS = ("dsmc", "dfismc")
+#: How the laws are named in the table and the figure.
+LAW_LABELS = {"dsmc": "DSMC + observer", "dfismc": "DFISMC"}
 #: The variant the validation runs: the memoryless dead-time law (docs/derivation.md).
 VARIANT = "delay"
 #: Recorded cycles and warm-up cycles (Section 4.1: ten cycles from the start).
@@ -174,7 +180,7 @@ def markdown(doc: dict[str, Any], figure: str | None = None) -> str:
     lines = ["| scenario | load | law | plant RMSTE [deg] | paper RMSTE [deg] | ratio | |",
              "|---|---|---|---|---|---|---|"]
     for r in doc["cells"]:
-        lines.append(f"| {r['scenario']} | {r['load_kg']:g} kg | {r['controller'].upper()} | "
+        lines.append(f"| {r['scenario']} | {r['load_kg']:g} kg | {LAW_LABELS[r['controller']]} | "
                      f"{r['plant_rmste_deg']:.2f} | {r['paper_rmste_deg']:.2f} | "
                      f"{r['ratio']:.2f} | {r['role']} |")
     lines += ["", "| target (held-out cells) | wanted | plant | |", "|---|---|---|---|"]
@@ -187,13 +193,10 @@ def markdown(doc: dict[str, Any], figure: str | None = None) -> str:
 
 def plot(doc: dict[str, Any], path) -> None:
     """Plant against paper RMSTE for every cell (log axes), calibration cells marked."""
-    import matplotlib  # heavy: kept off the import path of pamsim
+    from ..plotting import margins, plain_log_axis, save, subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-    from matplotlib.ticker import FormatStrFormatter  # heavy: with matplotlib above
-
-    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    fig, axes = subplots(figsize=(6.4, 5.6))
+    ax = axes[0, 0]
     values = [v for r in doc["cells"] for v in (r["plant_rmste_deg"], r["paper_rmste_deg"])]
     lim = (min(values) / 1.3, max(values) * 1.3)
     for k, style in ((1.0, "-"), (1.5, ":"), (2.0, "--")):
@@ -207,20 +210,15 @@ def plot(doc: dict[str, Any], path) -> None:
         ax.scatter([r["paper_rmste_deg"] for r in cells], [r["plant_rmste_deg"] for r in cells],
                    marker=marker, s=48, edgecolors=color, linewidths=1.5,
                    facecolors="none" if cal else color,
-                   label=f"{law.upper()}, {load:g} kg" + (" (calibration)" if cal else ""))
-    ax.set(xscale="log", yscale="log", xlim=lim, ylim=lim, xlabel="paper RMSTE [deg]",
-           ylabel="plant RMSTE [deg]",
+                   label=f"{LAW_LABELS[law]}, {load:g} kg" + (" (calibration)" if cal else ""))
+    plain_log_axis(ax, "both")
+    ax.set(xlim=lim, ylim=lim, xlabel="paper RMSTE [deg]", ylabel="plant RMSTE [deg]",
            title="Plant against the paper (delay law, Table 3 gains, 10 cycles)")
     ax.text(0.05, 0.95, "lines: 1x, 0.67x and 1.5x, 0.5x and 2x", transform=ax.transAxes,
             va="top", fontsize=8, color="0.4")
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_formatter(FormatStrFormatter("%g"))
-        axis.set_minor_formatter(FormatStrFormatter("%g"))
-    ax.tick_params(which="minor", labelsize=7)
     ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    margins(fig, left=0.75, bottom=0.6, top=0.4)
+    save(fig, path)
 
 
 def report_part(img_dir, params: PlantParams | None = None, map_fn: Callable = map,
@@ -232,7 +230,9 @@ def report_part(img_dir, params: PlantParams | None = None, map_fn: Callable = m
     ref = f"{figure_prefix}/{FIGURE}"
     text = ("## Closed-loop validation\n\nThe paper's laws without learning (`variant="
             "\"delay\"`, Table 3 gains), designed on the plant's own multisine model, "
-            "scored over ten cycles from the start (`pamsim validate`). The plant's "
-            "calibration used Table 4's DSMC column; every other cell is held out "
-            "(docs/plant.md).\n\n" + markdown(doc, ref))
+            "scored over ten cycles from the start (`pamsim validate`). Both run with the "
+            "delay variant's disturbance observer, DSMC too (the paper's columns above run "
+            "the conventional DSMC without it): the plant's calibration used Table 4's DSMC "
+            "column with this law, and every other cell is held out (docs/plant.md).\n\n"
+            + markdown(doc, ref))
     return text, {"figval": ref}, doc
