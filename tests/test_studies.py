@@ -48,8 +48,13 @@ def test_shortened_scenario_end_to_end(model, controller, load):
 
 
 def test_load_slows_the_loop(model):
-    free = track(TrackSpec("sine-0.5hz", "dfismc", 0.0, cycles=2, model=model))
-    loaded = track("sine-0.5hz", load_kg=2.5, cycles=2, model=model)  # the keyword form
+    """The load's inertia costs the memoryless law accuracy (the learning law can learn
+    much of it back within two cycles, so it is not the one compared)."""
+    memoryless = {"variant": "delay"}
+    free = track(TrackSpec("sine-0.5hz", "dfismc", 0.0, cycles=2, model=model,
+                           gains=memoryless))
+    loaded = track("sine-0.5hz", load_kg=2.5, cycles=2, model=model,  # the keyword form
+                   gains=memoryless)
     assert loaded.rmste_deg > free.rmste_deg
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..plotting import GRID, save, subplots
 from ..pressure import P0_MPA
 from .mujoco_plant import Plant
 from .params import PlantParams
@@ -105,8 +106,6 @@ def stiffness_markdown(stiffness: dict[float, float]) -> str:
 
 def plot_stiffness(stiffness: dict[float, float], path, title: str | None = None) -> None:
     """Stiffness against P0, with the pressure-independent part (P0 = 0) as a line."""
-    from ..plotting import GRID, save, subplots
-
     ps = [p for p in stiffness if p > 0]
     fig, axes = subplots(figsize=(6.0, 4.0))
     ax = axes[0, 0]

@@ -23,6 +23,7 @@ from typing import Any
 from .. import paper_data
 from ..laws import table3_gains
 from ..plant.params import PlantParams
+from ..plotting import margins, plain_log_axis, save, subplots
 from ..trajectories import SCENARIOS
 from .track import LOADS_KG, TrackSpec, design_model, track
 
@@ -193,8 +194,6 @@ def markdown(doc: dict[str, Any], figure: str | None = None) -> str:
 
 def plot(doc: dict[str, Any], path) -> None:
     """Plant against paper RMSTE for every cell (log axes), calibration cells marked."""
-    from ..plotting import margins, plain_log_axis, save, subplots
-
     fig, axes = subplots(figsize=(6.4, 5.6))
     ax = axes[0, 0]
     values = [v for r in doc["cells"] for v in (r["plant_rmste_deg"], r["paper_rmste_deg"])]
