@@ -78,8 +78,43 @@ static int set_load(pamfmu *inst, mjModel *m, mjData *d, double load_kg)
     return 1;
 }
 
+/* MuJoCo's warnings kept from the importer's terminal and working folder.
+ *
+ * Without a handler MuJoCo prints each warning on stdout and appends it to
+ * MUJOCO_LOG.TXT in the importer's working folder. The rig reads the same warnings from
+ * mjData.warning and reports them through the FMU's logger (pamrig.c), so while an
+ * instance lives a handler that keeps the last text is installed, unless the process
+ * has one already (a host sharing this libmujoco, such as pamsim's Python side). The
+ * last instance to go removes it again: the library may be unloaded before libmujoco. */
+static char last_warning[200];
+static int quiet_users = 0;
+typedef void (*warning_fn)(const char *);
+
+static void keep_warning(const char *text)
+{
+    snprintf(last_warning, sizeof(last_warning), "%s", text != NULL ? text : "");
+}
+
+static warning_fn *warning_hook(void);
+
+static void quiet_begin(void)
+{
+    warning_fn *hook = warning_hook();
+    if (hook == NULL) return;
+    if (*hook == NULL) *hook = keep_warning;
+    if (*hook == keep_warning) quiet_users++;
+}
+
+static void quiet_end(void)
+{
+    warning_fn *hook = warning_hook();
+    if (hook == NULL || *hook != keep_warning || quiet_users <= 0) return;
+    if (--quiet_users == 0) *hook = NULL;
+}
+
 static void free_run(rig_run *run, pamfmu_free_fn release)
 {
+    quiet_end();
     pamrig_free(&run->rig);
     if (run->d != NULL) mj_deleteData(run->d);
     if (run->m != NULL) mj_deleteModel(run->m);
@@ -87,20 +122,28 @@ static void free_run(rig_run *run, pamfmu_free_fn release)
 }
 
 #if defined(_WIN32)
+static HMODULE mujoco_dll = NULL;
+
+/* A delay-loaded DLL's data cannot be imported: the hook's address is looked up. */
+static warning_fn *warning_hook(void)
+{
+    return mujoco_dll != NULL
+        ? (warning_fn *)(void *)GetProcAddress(mujoco_dll, "mju_user_warning") : NULL;
+}
+
 /* The win64 binary imports MuJoCo through a delay-load library: nothing of mujoco.dll is
  * resolved until the first MuJoCo call. An importer's LoadLibrary of PAMRig.dll does not
  * search the folder the DLL lies in, so mujoco.dll (bundled beside it) is loaded here by
  * its full path first; the delay-load helper then finds it already in the process. */
 static int load_mujoco(pamfmu *inst)
 {
-    static HMODULE mujoco = NULL;
     wchar_t path[MAX_PATH + 16], *slash, *back;
     HMODULE self = NULL;
     DWORD n;
-    if (mujoco != NULL) return 1;
+    if (mujoco_dll != NULL) return 1;
     if (!GetModuleHandleExW(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS
                             | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
-                            (LPCWSTR)(const void *)&mujoco, &self)
+                            (LPCWSTR)(const void *)&mujoco_dll, &self)
         || (n = GetModuleFileNameW(self, path, MAX_PATH)) == 0 || n >= MAX_PATH) {
         PAMFMU_LOG_ERROR(inst, "cannot find the folder of the PAMRig binary (Windows error "
                          "%lu) to load mujoco.dll from", (unsigned long)GetLastError());
@@ -110,8 +153,8 @@ static int load_mujoco(pamfmu *inst)
     back = wcsrchr(path, L'\\');
     if (back != NULL && (slash == NULL || back > slash)) slash = back;
     wcscpy(slash != NULL ? slash + 1 : path, L"mujoco.dll");
-    mujoco = LoadLibraryW(path);
-    if (mujoco == NULL) {
+    mujoco_dll = LoadLibraryW(path);
+    if (mujoco_dll == NULL) {
         PAMFMU_LOG_ERROR(inst, "cannot load %ls (Windows error %lu): MuJoCo %s needs the "
                          "Microsoft Visual C++ 2015-2022 runtime (MSVCP140.dll, "
                          "VCRUNTIME140.dll, VCRUNTIME140_1.dll)", path,
@@ -121,6 +164,8 @@ static int load_mujoco(pamfmu *inst)
     return 1;
 }
 #else
+static warning_fn *warning_hook(void) { return &mju_user_warning; }
+
 static int load_mujoco(pamfmu *inst)
 {
     (void)inst;
@@ -148,11 +193,13 @@ static rig_run *load_run(pamfmu *inst, double load_kg)
         PAMFMU_LOG_ERROR(inst, "out of memory for the rig");
         return NULL;
     }
+    quiet_begin();
+    last_warning[0] = '\0';
     run->m = mj_loadModel(path, NULL);
     run->d = run->m != NULL ? mj_makeData(run->m) : NULL;
     if (run->d == NULL) {
-        PAMFMU_LOG_ERROR(inst, "cannot load the compiled rig model %s (MuJoCo %s)", path,
-                         mj_versionString());
+        PAMFMU_LOG_ERROR(inst, "cannot load the compiled rig model %s (MuJoCo %s%s%s)", path,
+                         mj_versionString(), last_warning[0] ? ": " : "", last_warning);
         free_run(run, inst->release);
         return NULL;
     }

@@ -6,7 +6,7 @@ folder. pamsim reads the same warnings from ``MjData.warning`` and ends the run 
 one line that says what they mean (:class:`~pamsim.errors.PhysicsError`), so
 :func:`quiet` installs a handler that keeps the text (:data:`LAST`) instead. It
 covers the Python plant and the native loop, which share the Python module's
-libmujoco; the rig FMU bundles a MuJoCo of its own.
+libmujoco; the rig FMU installs a handler of its own when the process has none.
 """
 
 from __future__ import annotations

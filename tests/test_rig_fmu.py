@@ -7,6 +7,7 @@ import math
 import re
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -310,6 +311,51 @@ def test_nan_input_wrong_step_and_blown_physics_are_errors(rig_built, version, t
         assert all(math.isfinite(v) for v in getter([vr["y"], vr["theta"]]))
     finally:
         slave.close()
+
+
+_QUIET_PROBE = """
+import ctypes, glob, os, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1]
+md = read_model_description(path)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+unzip = extract(path)
+lib = ctypes.CDLL(glob.glob(os.path.join(unzip, "binaries", "linux64", "libmujoco.so*"))[0])
+hook = ctypes.c_void_p.in_dll(lib, "mju_user_warning")
+slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="PAMRig",
+                  instanceName="rig")
+slave.instantiate(loggingOn=True)
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+print("hook while running:", hook.value is not None)
+slave.setReal([vr["tau_ext"]], [1e12])
+try:
+    for k in range(20):
+        slave.doStep(k * 0.005, 0.005)
+except Exception as exc:
+    print("step failed:", exc)
+slave.terminate()
+slave.freeInstance()
+print("hook after free:", hook.value is not None)
+"""
+
+
+def test_mujoco_warnings_stay_out_of_the_importers_terminal_and_folder(rig_built, tmp_path):
+    """An importer that has no MuJoCo of its own (plain fmpy here): the rig's blown
+    physics is the FMU's error, MuJoCo prints nothing and writes no MUJOCO_LOG.TXT into
+    the working folder, and the handler that keeps its text goes with the instance."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(_QUIET_PROBE)
+    run = subprocess.run([sys.executable, str(probe), str(_path(rig_built, 2))],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "hook while running: True" in run.stdout
+    assert "step failed: fmi2DoStep failed with status 3" in run.stdout
+    assert "hook after free: False" in run.stdout
+    assert "WARNING" not in run.stdout + run.stderr
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 @pytest.mark.parametrize("version", (2, 3))
