@@ -4,6 +4,7 @@ The public API, one call per job (the command line sits on top of it)::
 
     pamsim.track(scenario, controller=..., load_kg=...)   # one run -> TrackResult
     pamsim.reproduce(out_dir)                              # the paper end to end
+    pamsim.validate()                                      # the plant against Tables 4/5
     pamsim.identify(plant="mujoco")                        # Section 2.2 -> Table 2
     pamsim.identify_data(path)                             # the same from a record
     pamsim.build_fmu(out_dir, controller, fmi_version)     # a controller FMU
@@ -12,6 +13,8 @@ The public API, one call per job (the command line sits on top of it)::
     pamsim.run_study(spec_path, out_dir)                   # a sweep
     pamsim.read_sweep(spec_path, out_dir)                  # what a sweep's folder holds
     pamsim.fit_plant_data(paths, out_toml)                 # the plant fitted to records
+    pamsim.fit_plant(out_toml)                             # ... to the paper's evidence
+    pamsim.check_plant(params)                             # ... checked against it
     pamsim.run_on_rig(config, scenario, dry_run=DryRun())  # a run on the rig (or dry)
 
 and the parts they are made of: :class:`Plant`, :class:`PlantParams`,
@@ -36,6 +39,7 @@ _API = {
     "TrackSpec": "pamsim.studies.track",
     "TrackResult": "pamsim.studies.track",
     "reproduce": "pamsim.studies.reproduce",
+    "validate": "pamsim.studies.validate",
     "identify": "pamsim.identification.runner",
     "identify_data": "pamsim.identification.runner",
     "IdentificationReport": "pamsim.identification.runner",
@@ -46,6 +50,8 @@ _API = {
     "run_study": "pamsim.sweeps.executors",
     "read_sweep": "pamsim.sweeps.executors",
     "fit_plant_data": "pamsim.calibration.data_fit",
+    "fit_plant": "pamsim.calibration.paper_fit",
+    "check_plant": "pamsim.calibration.paper_fit",
     "run_on_rig": "pamsim.rig.session",
     "RigResult": "pamsim.rig.session",
     "DryRun": "pamsim.rig.session",

@@ -24,7 +24,7 @@ import pamsim
 UNIT_SUFFIXES = {"_rad_s": "rad/s", "_deg": "deg", "_mpa": "MPa", "_s": "s", "_kg": "kg",
                  "_m": "m", "_nm": "N m", "_hz": "Hz", "_v": "V"}
 #: Parameters that are physical without a suffix, and their unit.
-UNIT_NAMES = {"ts": "s", "dt": "s"}
+UNIT_NAMES = {"ts": "s", "dt": "s", "muscle_damping_ns_per_m_mpa": "N s/m/MPa"}
 SECTION_TITLES = ("Parameters", "Returns", "Yields", "Raises", "Attributes", "Notes",
                   "Examples", "See Also", "Other Parameters", "Methods", "Warnings",
                   "References")

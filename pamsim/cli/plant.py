@@ -7,28 +7,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..calibration import fit_plant_data
+from ..calibration import check_plant, fit_plant, fit_plant_data
 from ..calibration.data_fit import DEFAULT_WORKERS
+from ..calibration.paper_fit import CALIBRATION_EVALUATIONS
 from ..checks import check_workers, input_file, output_file
-from ..docblocks import replace_block
 from ..errors import ConfigError
 from ..identification.data import RECORD_OPTIONS
-from ..plant.calibration import (
-    CAL_START,
-    EVIDENCE_BLOCK,
-    FITTED,
-    calibrate,
-    check_markdown,
-    check_table,
-    evaluate,
-    evidence_markdown,
-    fitted_values,
-    rounded,
-)
+from ..plant.calibration import check_markdown
 from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED
 from ..plant.params import PlantParams
-from ..plant.params_file import save_params
 from ..progress import bar
 from .common import (
     add_plant_params_arg,
@@ -43,16 +31,14 @@ from .common import (
 
 __all__ = ["register", "run_fit"]
 
-#: Evaluations the calibration makes: the simplex, the delay search, the polish.
-_EVALUATIONS = 300 + 6 + 60
 #: Defaults of ``pamsim plant fit``.
 DEFAULT_OUT = Path("plant-params.toml")
 
 
-def _print(rows, args, doc_extra: dict) -> None:
+def _print(check, args, written) -> None:
+    rows = check.rows
     if args.json:
-        print_json({"targets": [{"target": n, "wanted": w, "plant": g, "met": ok}
-                                for n, w, g, ok in rows], **doc_extra})
+        print_json(check.document(written))
     elif args.markdown:
         print(check_markdown(rows))
     else:
@@ -61,14 +47,14 @@ def _print(rows, args, doc_extra: dict) -> None:
             print(f"{name:<{width}}  {want:>22}  {got:>12}  {'ok' if ok else 'MISSED'}")
 
 
-def _fit(args, base: PlantParams | None) -> PlantParams:
-    with bar(_EVALUATIONS, "plant fit", unit="evaluation") as pbar:
+def _fit(args, base: PlantParams | None):
+    with bar(CALIBRATION_EVALUATIONS, "plant fit", unit="evaluation") as pbar:
         def progress(n: int, best: float, improved) -> None:
             pbar.set_postfix_str(f"cost {best:.4g}")
             pbar.update(1)
 
-        start = None if args.from_params else CAL_START
-        return rounded(calibrate(base, start=start, seed=args.seed, progress=progress))
+        return fit_plant(args.out, base=base, from_base=args.from_params, seed=args.seed,
+                         progress=progress)
 
 
 def _fit_data(args, base: PlantParams | None) -> int:
@@ -126,23 +112,12 @@ def run_fit(args: argparse.Namespace) -> int:
     base = plant_params(args)
     if args.data:
         return _fit_data(args, base)
-    if args.check:
-        params = base if base is not None else PlantParams()
-        written = None
-    else:
-        params = _fit(args, base)
-        written = save_params(params, args.out, keys=[*(f[0] for f in FITTED),
-                                                      "transport_delay_s", "hysteresis_frac"],
-                              header="written by pamsim plant fit (docs/plant.md)")
-    ev = evaluate(params, seed=args.seed)
-    rows = check_table(ev)
-    if args.write is not None:
-        replace_block(args.write, EVIDENCE_BLOCK, evidence_markdown(ev))
-    _print(rows, args, {"fitted": fitted_values(params),
-                        "written": str(written) if written else None})
+    params, written = (base, None) if args.check else _fit(args, base)
+    check = check_plant(params, seed=args.seed, write=args.write)
+    _print(check, args, written)
     if written is not None:
         print(f"pamsim plant fit: wrote {written}", file=sys.stderr)
-    return 0 if all(r[3] for r in rows) else 1
+    return 0 if check.met else 1
 
 
 def register(sub) -> None:

@@ -44,7 +44,7 @@ from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from ..workers import WorkerPool
-from . import beyond, variants
+from . import beyond, validate, variants
 from .figures import plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
@@ -168,7 +168,7 @@ def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
     beyond.figures(rows, cols, warm_s, img, warmup_cycles)
 
 
-def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
+def _run_all(specs, params, workers: int, rerun_dir, progress: bool, img: Path):
     """Identification, then every run and the authority, on ``workers`` processes that
     end with the command (Ctrl-C, SIGTERM); a run whose worker dies is one line naming it."""
     with WorkerPool(max(1, workers)) as pool:
@@ -187,7 +187,8 @@ def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
                 results.append((role, spec, *out))
                 pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
                 pbar.update(1)
-    return ident, results, auth
+        val = validate.report_part(img, params, map_fn=pool.map)
+    return ident, results, auth, val
 
 
 def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
@@ -235,8 +236,8 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     if rerun_dir is not None:
         Path(rerun_dir).mkdir(parents=True, exist_ok=True)
     tuned = load_tuned()
-    ident, results, auth = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params),
-                                    params, workers, rerun_dir, progress)
+    ident, results, auth, val = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params),
+                                         params, workers, rerun_dir, progress, img)
     rows, cols = _collect(results)
     rows["beyond"] = beyond.beyond_rows(rows)
     warm_s = {sid: warmup_cycles * scenario(sid).period_s for sid in SCENARIOS}
@@ -244,19 +245,21 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
-    return _write(out_dir, ident, rows, tuned, meta, auth)
+    return _write(out_dir, ident, rows, tuned, meta, auth, val)
 
 
-def _write(out_dir: Path, ident, rows, tuned, meta, auth) -> dict[str, Any]:
-    """results.md and results.json of the runs; the ``--json`` document."""
+def _write(out_dir: Path, ident, rows, tuned, meta, auth, val) -> dict[str, Any]:
+    """results.md and results.json of the runs and the validation (``val``: markdown,
+    targets, document); the ``--json`` document."""
     figures = {k: f"img/{v}" for k, v in FIGURES.items()}
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
-    (out_dir / "results.md").write_text(md)
+    val_md, _, val_doc = val
+    (out_dir / "results.md").write_text(md.rstrip("\n") + "\n\n" + val_md)
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
            "beyond_rows": rows["beyond"], "wall_s": meta["wall_s"]}
     full = {**doc, "variant_rows": rows["printed"] + rows["observer"],
             "retuned_rows": rows["retuned"],
-            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}}
+            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}, "validation": val_doc}
     (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
     return doc
