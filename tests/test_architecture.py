@@ -1,4 +1,5 @@
-"""The shape of the code: layers without cycles, imports in plain sight, small functions."""
+"""The shape of the code: layers imported downwards without cycles, imports in plain sight,
+small functions."""
 
 from __future__ import annotations
 
@@ -116,6 +117,60 @@ def test_function_level_imports_are_heavy_third_party_modules_with_a_reason():
             if name.split(".")[0] not in HEAVY or "#" not in text:
                 bad.append(f"{path.relative_to(ROOT)}:{line}: {text.strip()}")
     assert sorted(set(bad)) == []
+
+
+#: The layers, top to bottom (docs/architecture.md): a module belongs to the layer of
+#: the longest prefix naming it; it may import its own layer and the ones below, never
+#: one above (the cycle test above keeps each layer free of circles).
+LAYERS = (
+    ("pamsim.cli",),
+    ("pamsim", "pamsim.__main__"),
+    ("pamsim.calibration",),
+    ("pamsim.studies", "pamsim.sweeps", "pamsim.rig", "pamsim.recording",
+     "pamsim.fmi.system", "pamsim.fmi.system_build", "pamsim.fmi.container",
+     "pamsim.fmi.exchange"),
+    ("pamsim.laws", "pamsim.isolation"),
+    ("pamsim.fmi",),
+    ("pamsim.identification",),
+    ("pamsim.plant",),
+    ("pamsim.loop", "pamsim.protocols", "pamsim.metrics", "pamsim.trajectories",
+     "pamsim.plugins", "pamsim.paper_data", "pamsim.pressure", "pamsim.hardware",
+     "pamsim.units", "pamsim.errors", "pamsim.resources", "pamsim.checks", "pamsim.plotting",
+     "pamsim.fielddocs", "pamsim.workers", "pamsim.signals", "pamsim.streams", "pamsim.locks",
+     "pamsim.outputs", "pamsim.mujoco_log", "pamsim.docblocks", "pamsim.progress"),
+    ("controllers",),
+)
+
+
+def _layer(module: str) -> int:
+    best, found = -1, None
+    for i, names in enumerate(LAYERS):
+        for name in names:
+            if (module == name or module.startswith(name + ".")) and len(name) > best:
+                best, found = len(name), i
+    return found
+
+
+def test_every_module_has_a_layer():
+    assert [m for m, _ in _modules() if _layer(m) is None] == []
+
+
+def test_imports_go_down_the_layers():
+    mods = dict(_modules())
+    upward = []  # a package's own __init__ (``from .. import units``) is no import upward
+    for m, path in mods.items():
+        for name, _, line, text in _imports(m, path):
+            dep = _own(name, set(mods))
+            if dep and dep != m and not m.startswith(dep + ".") and _layer(dep) < _layer(m):
+                upward.append(f"{path.relative_to(ROOT)}:{line}: {text.strip()}")
+    assert sorted(set(upward)) == []
+
+
+def test_the_layer_check_sees_an_upward_import():
+    assert _layer("pamsim.plant.mujoco_plant") > _layer("pamsim.identification.runner") > _layer(
+        "pamsim.calibration.evidence")
+    assert _layer("pamsim.fmi.controller") > _layer("pamsim.laws") > _layer("pamsim.fmi.system")
+    assert _layer("pamsim.studies.track") < _layer("pamsim.loop") < _layer("controllers.smc")
 
 
 def _function_limit(module: str) -> int:

@@ -7,10 +7,10 @@ import pytest
 
 import pamsim
 from pamsim.calibration import data_fit
+from pamsim.calibration.record_fit import FitResult
 from pamsim.identification.signals import paper_experiments
 from pamsim.plant import Plant, PlantParams
 from pamsim.plant.params_file import load_params
-from pamsim.plant.record_fit import FitResult
 
 
 def _csv(path, name: str) -> None:

@@ -57,7 +57,7 @@ def test_the_robustness_table_of_the_derivation_is_current():
 
 
 def test_the_plant_evidence_is_current():
-    from pamsim.plant.calibration import EVIDENCE_BLOCK, evaluate, evidence_markdown
+    from pamsim.calibration.evidence import EVIDENCE_BLOCK, evaluate, evidence_markdown
 
     assert read_block(DOCS / "plant.md", EVIDENCE_BLOCK) == evidence_markdown(evaluate()).strip(), \
         "docs/plant.md is stale: run pamsim plant fit --check --write docs/plant.md"

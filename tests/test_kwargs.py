@@ -65,7 +65,7 @@ def _make_plant():
 
 
 def _load_record(tmp_path):
-    from pamsim.plant.record_fit import load_record
+    from pamsim.calibration.record_fit import load_record
 
     path = tmp_path / "r.csv"
     path.write_text("t,u,y\n0,0,0\n0.005,0,0\n")
@@ -119,7 +119,7 @@ CASES = {
     "pamsim.studies.track.track": _track,
     "pamsim.plant.factory.PlantFactory.__call__": _factory,
     "pamsim.plant.factory.make_plant": _make_plant,
-    "pamsim.plant.record_fit.load_record": _load_record,
+    "pamsim.calibration.record_fit.load_record": _load_record,
     "pamsim.identification.data.read_record": _read_record,
     "pamsim.identification.runner.identify_data": _identify_data,
     "pamsim.calibration.data_fit.fit_plant_data": _fit_plant_data,

@@ -1,4 +1,4 @@
-"""Calibration of the plant (pamsim.plant.calibration, record_fit, params_file): against the
+"""Calibration of the plant (pamsim.calibration.evidence, record_fit, params_file): against the
 paper's evidence, from recorded experiments, and the parameter file's checks."""
 
 from __future__ import annotations
@@ -10,13 +10,13 @@ import sys
 import numpy as np
 import pytest
 
+from pamsim.calibration.evidence import FITTED
+from pamsim.calibration.record_fit import Record, check_records, fit_records, simulate
 from pamsim.errors import ConfigError, DataError
 from pamsim.identification.estimator import fit_sopdt
 from pamsim.identification.signals import paper_experiments, sine_input
 from pamsim.plant import Plant, PlantParams
-from pamsim.plant.calibration import FITTED
 from pamsim.plant.params_file import load_params, save_params
-from pamsim.plant.record_fit import Record, check_records, fit_records, simulate
 
 #: How the round trip moves each fitted parameter (up to +-20 %), and the delay.
 #: k's rise moves the muscles' free contraction steeply (1 % is about 0.6 deg of slack
@@ -110,7 +110,7 @@ def test_a_rig_log_is_a_record_its_pressures_replayed(tmp_path):
     plant gives its angle back to the sensor's noise."""
     from pathlib import Path
 
-    from pamsim.plant.record_fit import load_record
+    from pamsim.calibration.record_fit import load_record
 
     log = tmp_path / "run.csv"
     examples = Path(__file__).resolve().parent.parent / "examples"

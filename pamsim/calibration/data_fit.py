@@ -1,7 +1,7 @@
 """``pamsim plant fit --data`` as one call: the plant fitted to recorded experiments.
 
 The records are read and checked, the plant's fitted parameters and its transport
-delay fitted to them (:func:`pamsim.plant.record_fit.fit_records`), written to a TOML
+delay fitted to them (:func:`pamsim.calibration.record_fit.fit_records`), written to a TOML
 file, and eq. 4 identified on each record and on the fitted plant driven by it, so
 that the two models can be compared.
 """
@@ -12,10 +12,10 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..identification.estimator import fit_sopdt
-from ..plant.calibration import FITTED, fitted_values
 from ..plant.params import PlantParams
 from ..plant.params_file import save_params
-from ..plant.record_fit import check_records, fit_records, load_record, simulate
+from .evidence import FITTED, fitted_values
+from .record_fit import check_records, fit_records, load_record, simulate
 
 __all__ = ["fit_plant_data", "DEFAULT_WORKERS", "MODEL_KEYS"]
 

@@ -15,7 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from ..docblocks import replace_block
-from ..plant.calibration import (
+from ..plant.factory import DEFAULT_SEED
+from ..plant.params import PlantParams
+from ..plant.params_file import save_params
+from ..plant.stiffness import FIGURE as STIFFNESS_FIGURE
+from ..plant.stiffness import plot_stiffness, stiffness_summary
+from ..studies.validate import calibration_rmste
+from .evidence import (
     CAL_START,
     EVIDENCE_BLOCK,
     FITTED,
@@ -27,12 +33,6 @@ from ..plant.calibration import (
     fitted_values,
     rounded,
 )
-from ..plant.factory import DEFAULT_SEED
-from ..plant.params import PlantParams
-from ..plant.params_file import save_params
-from ..plant.stiffness import FIGURE as STIFFNESS_FIGURE
-from ..plant.stiffness import plot_stiffness, stiffness_summary
-from ..studies.validate import calibration_rmste
 
 __all__ = ["fit_plant", "check_plant", "PlantCheck", "CALIBRATION_EVALUATIONS"]
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 from ..calibration import check_plant, fit_plant, fit_plant_data
 from ..calibration.data_fit import DEFAULT_WORKERS
+from ..calibration.evidence import check_markdown
 from ..calibration.paper_fit import CALIBRATION_EVALUATIONS
 from ..checks import check_workers, input_file, output_file
 from ..errors import ConfigError
 from ..identification.data import RECORD_OPTIONS
-from ..plant.calibration import check_markdown
 from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED
 from ..plant.params import PlantParams

@@ -6,7 +6,10 @@
 - :mod:`.linear`: :class:`LinearPlant`, eq. 4 as a plant (mismatch, noise);
 - :mod:`.factory`: :class:`PlantFactory`, fresh plants for runs in worker processes;
 - :mod:`.authority`: how far the plant can move, open loop, with the whole input;
-- :mod:`.calibration`: fitting :class:`PlantParams` to the paper's identification.
+- :mod:`.capacity`, :mod:`.stiffness`: the heaviest load it swings, the stiffness P0 sets.
+
+Fitting :class:`PlantParams` to evidence is a job above the plant
+(:mod:`pamsim.calibration`).
 """
 
 from .authority import authority

@@ -124,7 +124,7 @@ def run_cells(params: PlantParams | None = None, model=None, cells: Iterable[Cel
 def calibration_rmste(params: PlantParams, model) -> dict[str, float]:
     """The calibration cells' RMSTE [deg] by scenario: DSMC without load, on ``model``.
 
-    What ``pamsim plant fit`` hands to :func:`pamsim.plant.calibration.calibrate`."""
+    What ``pamsim plant fit`` hands to :func:`pamsim.calibration.evidence.calibrate`."""
     cells = [c for c in CELLS if c.role == CALIBRATION_ROLE]
     return {row["scenario"]: row["plant_rmste_deg"]
             for row in run_cells(params, model, cells, engine="auto")}

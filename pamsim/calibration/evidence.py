@@ -29,17 +29,17 @@ from controllers import PAPER_MODEL
 
 from .. import paper_data
 from ..identification.runner import run_experiments
-from ..trajectories import SINE_FREQS_HZ
-from .authority import authority as open_loop_authority
-from .factory import DEFAULT_SEED, PlantFactory
-from .params import PlantParams
-from .stiffness import (
+from ..plant.authority import authority as open_loop_authority
+from ..plant.factory import DEFAULT_SEED, PlantFactory
+from ..plant.params import PlantParams
+from ..plant.stiffness import (
     STIFFNESS_P0_MPA,
     joint_stiffness,
     pressure_independent_share,
     stiffness_markdown,
     stiffness_ratio,
 )
+from ..trajectories import SINE_FREQS_HZ
 
 __all__ = ["TARGETS", "Evaluation", "evaluate", "check", "check_table", "cost", "calibrate",
            "rounded", "fitted_values", "FITTED", "CAL_START", "AUTH_FREQS_HZ", "AUTH_LOADS_KG",

@@ -1,7 +1,7 @@
 """Calibration of the plant from recorded experiments: the rig owner's path.
 
 :func:`fit_records` fits the same physical parameters as the calibration against
-the paper's evidence (:data:`~pamsim.plant.calibration.FITTED` and the transport
+the paper's evidence (:data:`~pamsim.calibration.evidence.FITTED` and the transport
 delay), but to the records themselves: the plant, driven by each record's input
 from rest, must reproduce the record's angle. The fit is an output-error least
 squares over every sample of every record (scipy's trust-region reflective
@@ -32,11 +32,11 @@ from controllers import PAPER_TS
 from ..checks import input_file
 from ..errors import DataError
 from ..identification.data import load_csv, load_tdms, record_options
+from ..plant.mujoco_plant import PHYSICS_SUBSTEPS, Plant
+from ..plant.params import PlantParams
 from ..rig.logger import LOG_COLUMNS, load_log
 from ..workers import WorkerPool
-from .calibration import FITTED, PRESLIP_RATIOS
-from .mujoco_plant import PHYSICS_SUBSTEPS, Plant
-from .params import PlantParams
+from .evidence import FITTED, PRESLIP_RATIOS
 
 __all__ = ["Record", "load_record", "check_records", "simulate", "fit_records", "FitResult",
            "MIN_RECORD_S", "MIN_INPUT_SPAN_MPA", "MIN_ANGLE_SPAN_DEG"]
@@ -234,7 +234,7 @@ class FitResult:
 
 def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
                 workers: int = 1, progress: Callable[[str], None] | None = None) -> FitResult:
-    """Fit :data:`~pamsim.plant.calibration.FITTED` and the transport delay to records.
+    """Fit :data:`~pamsim.calibration.evidence.FITTED` and the transport delay to records.
 
     ``base`` gives the starting values and every parameter not fitted. All are fitted
     together, the delay through the interpolation of :func:`_residual_of`; the delay is
