@@ -21,7 +21,14 @@ MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 500
 #: The packages held to the shorter limit below (a module belongs to one if its dotted
 #: name is the package or starts with it); the rest of the tree keeps the 80 lines above.
-SHORT_FUNCTION_PACKAGES = {"controllers", "pamsim.studies", "pamsim.identification"}
+SHORT_FUNCTION_PACKAGES = {
+    "controllers", "pamsim.studies", "pamsim.identification", "pamsim.calibration",
+    "pamsim.cli", "pamsim.fmi", "pamsim.__main__", "pamsim.checks", "pamsim.docblocks",
+    "pamsim.errors", "pamsim.fielddocs", "pamsim.hardware", "pamsim.isolation", "pamsim.laws",
+    "pamsim.locks", "pamsim.metrics", "pamsim.mujoco_log", "pamsim.outputs",
+    "pamsim.paper_data", "pamsim.plotting", "pamsim.plugins", "pamsim.pressure",
+    "pamsim.progress", "pamsim.protocols", "pamsim.resources", "pamsim.signals",
+    "pamsim.streams", "pamsim.trajectories", "pamsim.units", "pamsim.workers"}
 MAX_SHORT_FUNCTION_LINES = 60
 #: The C sources of fmu/ held to the same 60 lines per function.
 SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",

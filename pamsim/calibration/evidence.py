@@ -399,6 +399,16 @@ def fitted_values(p: PlantParams) -> dict:
     return out
 
 
+def _initial_simplex(x0: np.ndarray, scale: float) -> np.ndarray:
+    """``x0`` and one vertex per :data:`FITTED` parameter, ``scale`` times its step away."""
+    simplex = [x0]
+    for i, (_, _, step) in enumerate(FITTED):
+        x = x0.copy()
+        x[i] += scale * step
+        simplex.append(x)
+    return np.array(simplex)
+
+
 def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_START,
               maxfev: int = 300, polish_fev: int = 60, seed: int | None = DEFAULT_SEED,
               progress: Callable[[int, float, PlantParams | None], None] | None = None,
@@ -442,13 +452,8 @@ def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_STA
 
     def simplex_fit(p0: PlantParams, fev: int, scale: float) -> PlantParams:
         x0 = _to_x(p0)
-        simplex = [x0]
-        for i, (_, _, step) in enumerate(FITTED):
-            x = x0.copy()
-            x[i] += scale * step
-            simplex.append(x)
         minimize(lambda x: score(_from_x(p0, x)), x0, method="Nelder-Mead",
-                 options={"initial_simplex": np.array(simplex), "maxfev": fev,
+                 options={"initial_simplex": _initial_simplex(x0, scale), "maxfev": fev,
                           "xatol": 1e-3, "fatol": 1e-4, "adaptive": True})
         return best["p"]
 
