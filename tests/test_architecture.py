@@ -28,7 +28,8 @@ SHORT_FUNCTION_PACKAGES = {
     "pamsim.locks", "pamsim.metrics", "pamsim.mujoco_log", "pamsim.outputs",
     "pamsim.paper_data", "pamsim.plotting", "pamsim.plugins", "pamsim.pressure",
     "pamsim.progress", "pamsim.protocols", "pamsim.resources", "pamsim.signals",
-    "pamsim.streams", "pamsim.trajectories", "pamsim.units", "pamsim.workers"}
+    "pamsim.streams", "pamsim.trajectories", "pamsim.units", "pamsim.workers", "pamsim.rig",
+    "pamsim.recording"}
 MAX_SHORT_FUNCTION_LINES = 60
 #: The C sources of fmu/ held to the same 60 lines per function.
 SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",

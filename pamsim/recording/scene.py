@@ -337,6 +337,30 @@ def _log_tendons(model, record: RunRecord, rp: _Replay, rec, index, tendons, mus
     return written
 
 
+def _muscle_columns(record: RunRecord) -> dict[str, str]:
+    """Tendon -> the column of its muscle's actual pressure if recorded, else the
+    command's."""
+    return {name: (f"p_{sfx}_mpa" if f"p_{sfx}_mpa" in record.columns else f"p_{sfx}_cmd_mpa")
+            for name, sfx in MUSCLES}
+
+
+def _scene_rows(record: RunRecord, stride: int | None, angle_column: str | None):
+    """``(every period's time [s], the rows drawn, the joint's angle at them [rad])``;
+    ConfigError for a stride below 1, DataError for a missing angle column."""
+    if stride is None:
+        stride = scene_stride_for(record.ts if "ts" in record.meta else 0.0)
+    if stride < 1:
+        raise ConfigError(f"stride must be >= 1, got {stride!r}")
+    t_all = times(record)
+    rows = np.arange(0, t_all.size, stride)
+    if angle_column is None:
+        angle_column = "theta_deg" if "theta_deg" in record.columns else "y_deg"
+    angle = column(record, angle_column)
+    if angle is None:
+        raise DataError(f"record has no column {angle_column!r} for the joint angle")
+    return t_all, rows, angle[rows] * DEG
+
+
 def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
               angle_column: str | None = None, sites: Iterable[str] = ("load",),
               muscles: Mapping[str, str] | None = None, stride: int | None = None,
@@ -348,7 +372,7 @@ def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
     (``theta_deg``, the true angle, when the plant logged it, else ``y_deg``; the
     other coordinates stay at the ``home`` keyframe or ``qpos0``), then
     ``mj_kinematics`` and ``mj_tendon`` give the body poses and the tendons' wrap
-    points. Bodies that never move get a static pose.
+    points (a static pose for a body that never moves).
 
     Parameters
     ----------
@@ -364,12 +388,11 @@ def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
     angle_column : str or None
         Record column with the joint angle [deg]; default ``theta_deg`` else ``y_deg``.
     sites : iterable of str
-        Sites drawn as small spheres (the load's marker) besides the sites on the
-        tendons' paths, which are always drawn; names the model lacks are skipped.
+        Sites drawn as small spheres (the load's marker) besides the tendons' path
+        sites, always drawn (names the model lacks are skipped).
     muscles : mapping of str to str
-        Tendon name -> pressure column used for its colour. Default: each muscle of
-        :data:`MUSCLES` by its actual pressure (``p_a_mpa``) if recorded, else the
-        command (``p_a_cmd_mpa``).
+        Tendon name -> pressure column of its colour. Default: each of :data:`MUSCLES`
+        by its actual pressure (``p_a_mpa``) if recorded, else by ``p_a_cmd_mpa``.
     stride : int or None
         Log the moving parts every ``stride`` control periods (1: every period);
         None: as close to :data:`SCENE_RATE_HZ` as whole periods allow.
@@ -383,30 +406,16 @@ def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
     """
     import mujoco  # heavy: kept off the import path of pamsim
 
-    if stride is None:
-        stride = scene_stride_for(record.ts if "ts" in record.meta else 0.0)
-    if stride < 1:
-        raise ConfigError(f"stride must be >= 1, got {stride!r}")
-    t_all = times(record)
-    rows = np.arange(0, t_all.size, stride)
-    if angle_column is None:
-        angle_column = "theta_deg" if "theta_deg" in record.columns else "y_deg"
-    angle = column(record, angle_column)
-    if angle is None:
-        raise DataError(f"record has no column {angle_column!r} for the joint angle")
-    if muscles is None:
-        muscles = {name: (f"p_{sfx}_mpa" if f"p_{sfx}_mpa" in record.columns
-                          else f"p_{sfx}_cmd_mpa") for name, sfx in MUSCLES}
+    t_all, rows, angle_rad = _scene_rows(record, stride, angle_column)
+    muscles = _muscle_columns(record) if muscles is None else muscles
     tendons = {name: tid for name in muscles
                if (tid := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, name)) >= 0}
-    j = resolve_joint(model, joint)
-    rp = _replay(model, angle[rows] * DEG, int(model.jnt_qposadr[j]), rows)
+    rp = _replay(model, angle_rad, int(model.jnt_qposadr[resolve_joint(model, joint)]), rows)
 
     rec.log(SCENE, rerun_module().ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     index = time_index(t_all[rows])
-    drawn = [g for g in range(model.ngeom) if int(model.geom_group[g]) != 3]
-    if not drawn:
-        drawn = list(range(model.ngeom))
+    drawn = ([g for g in range(model.ngeom) if int(model.geom_group[g]) != 3]  # visual
+             or list(range(model.ngeom)))
     site_ids = _drawn_sites(model, sites, tendons)
     bpaths = _body_paths(model)
     return [*_log_bodies(model, rp, rec, index, bpaths, drawn, site_ids),

@@ -107,12 +107,7 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
     base_io = as_actuator(base_io)
     safety = SafetyLayer(base_io, cfg)
     ctl = GuardedController(controller, safety)
-    info = {"ts": cfg.ts, "reference": trajectory.name, "n_steps": n_steps,
-            "config": cfg.source, "p0_mpa": cfg.safety.p0_mpa,
-            "p_max_mpa": cfg.safety.p_max_mpa, "safe_state": cfg.safety.safe_state,
-            "pacing": base_io.pacing,
-            "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
-    info.update(meta or {})
+    info = {**_run_info(cfg, trajectory, n_steps, base_io), **(meta or {})}
     logger = None
     if log_path is not None:  # a new file: the log of an earlier run is never replaced
         logger = CsvLogger(log_path, extra_columns=_extra_names(base_io),
@@ -144,13 +139,8 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         stop = exc
         status = "safety_stop"
         record = partial_record(exc)  # the periods before the stop
-        k = last.get("k", -1) + 1
-        if logger is not None and math.isfinite(safety.last_y) and k < ref.size:
-            p_a, p_p = safety.last_command
-            # the vented state is the same pressure in both muscles: u = 0
-            logger.append({"t": k * cfg.ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
-                           "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
-                           "u_applied": 0.5 * (p_p - p_a)})
+        if logger is not None:
+            _log_vented(logger, safety, cfg.ts, ref, last.get("k", -1) + 1)
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (Terminated)
         status = "terminated" if isinstance(exc, Terminated) else "interrupted"
         raise
@@ -158,13 +148,38 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         status = f"error: {type(exc).__name__}: {exc}"
         raise
     finally:
-        stats = base_io.timing_stats
         if logger is not None:
-            logger.close({"status": status, "stop_reason": safety.stop_reason,
-                          "stop_flags": safety.stop_flags, "vent_count": safety.vent_count,
-                          "timing": stats.as_dict() if stats is not None else {},
-                          "ended_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")})
+            _close_log(logger, safety, base_io, status)
     return record, safety, stop
+
+
+def _run_info(cfg, trajectory, n_steps: int, base_io) -> dict:
+    """The run's description for the log's header and the record's meta."""
+    return {"ts": cfg.ts, "reference": trajectory.name, "n_steps": n_steps,
+            "config": cfg.source, "p0_mpa": cfg.safety.p0_mpa,
+            "p_max_mpa": cfg.safety.p_max_mpa, "safe_state": cfg.safety.safe_state,
+            "pacing": base_io.pacing,
+            "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
+
+
+def _log_vented(logger, safety, ts: float, ref, k: int) -> None:
+    """The log's row of period ``k``, the vented state after a safety stop (when the
+    last measurement is finite and the reference has the period)."""
+    if math.isfinite(safety.last_y) and k < ref.size:
+        p_a, p_p = safety.last_command
+        # the vented state is the same pressure in both muscles: u = 0
+        logger.append({"t": k * ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
+                       "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
+                       "u_applied": 0.5 * (p_p - p_a)})
+
+
+def _close_log(logger, safety, base_io, status: str) -> None:
+    """The log's footer: how the run ended, the safety layer's stop and the timing."""
+    stats = base_io.timing_stats
+    logger.close({"status": status, "stop_reason": safety.stop_reason,
+                  "stop_flags": safety.stop_flags, "vent_count": safety.vent_count,
+                  "timing": stats.as_dict() if stats is not None else {},
+                  "ended_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")})
 
 
 def calibrate(io, angles: tuple[float, float], samples: int, prompt=input,

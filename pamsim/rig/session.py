@@ -9,6 +9,7 @@ dry run on a simulated plant), runs it behind the safety layer and the crash-saf
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -150,6 +151,32 @@ def _failure(exc: BaseException, cfg: RigConfig, plant) -> BaseException | None:
     return new
 
 
+def _periods(cfg: RigConfig, traj, cycles: int | None) -> tuple[int, int]:
+    """``(cycles, periods)`` of a run; ConfigError for a count below 1 or a run too long."""
+    cycles = DEFAULT_CYCLES if cycles is None else cycles
+    if cycles < 1:
+        raise ConfigError(f"cycles must be >= 1, got {cycles!r}")
+    n_steps = traj.steps(cfg.ts, cycles)
+    check_run_length(n_steps, cfg.ts, f"{cycles} cycle(s) of {traj.name}")
+    return cycles, n_steps
+
+
+def _quiet(text: str) -> None:
+    """No announcement."""
+
+
+@contextmanager
+def _as_rig_failure(cfg: RigConfig, plant):
+    """An exception that ends the run raised as its :class:`RigFailure` (when it is one)."""
+    try:
+        yield
+    except BaseException as exc:
+        failure = _failure(exc, cfg, plant)
+        if failure is None:
+            raise
+        raise failure from None
+
+
 def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
                params: dict | None = None, fmu_map=None, cycles: int | None = None,
                dry_run: DryRun | None = None, log_path=None,
@@ -189,17 +216,12 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
     Returns
     -------
     RigResult or None
-        What the run did; None when ``confirm`` said no. An exception that ends the run
-        (vented first) keeps the periods before it (:func:`pamsim.loop.partial_record`)
-        and the plant; NI-DAQmx's and pamsim's run errors become :class:`RigFailure`.
+        What the run did; None when ``confirm`` said no. NI-DAQmx's and pamsim's run
+        errors end it vented, as a :class:`RigFailure` with the periods before it.
     """
     cfg = config if isinstance(config, RigConfig) else load_config(config)
     traj = scenario(scenario_id)
-    cycles = DEFAULT_CYCLES if cycles is None else cycles
-    if cycles < 1:
-        raise ConfigError(f"cycles must be >= 1, got {cycles!r}")
-    n_steps = traj.steps(cfg.ts, cycles)
-    check_run_length(n_steps, cfg.ts, f"{cycles} cycle(s) of {traj.name}")
+    cycles, n_steps = _periods(cfg, traj, cycles)
     ctl = build_controller(controller, cfg, params, fmu_map, traj.period_s,
                            step_timeout_s=step_timeout_s)
     try:
@@ -207,19 +229,19 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
         if opened is None:
             return None
         io, target, plant = opened
-        if on_start is not None:
-            on_start(f"{controller} on {traj.name}, {cycles} cycle(s), {n_steps} periods of "
-                     f"{1e3 * cfg.ts:g} ms, {target}")
+        (on_start or _quiet)(f"{controller} on {traj.name}, {cycles} cycle(s), {n_steps} "
+                             f"periods of {1e3 * cfg.ts:g} ms, {target}")
         meta = {"controller": controller, "dry_run": dry_run is not None, "target": target}
-        try:
+        with _as_rig_failure(cfg, plant):  # vented already: keep what ran, say the vent
             record, safety, stop = run_rig(cfg, traj, ctl, io, n_steps, log_path, meta)
-        except BaseException as exc:  # vented already: keep what ran, say the vent
-            failure = _failure(exc, cfg, plant)
-            if failure is None:
-                raise
-            raise failure from None
     finally:
         ctl.close()
+    return _result(cfg, io, (record, safety, stop), target, log_path, plant)
+
+
+def _result(cfg: RigConfig, io, ran, target: str, log_path, plant) -> RigResult:
+    """The :class:`RigResult` of a run that ended (``ran``: what :func:`run_rig` gave)."""
+    record, safety, stop = ran
     stats = io.timing_stats
     return RigResult(record, stop, target, None if log_path is None else Path(log_path),
                      safety.vent_errors + list(io.close_errors),
