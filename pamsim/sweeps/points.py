@@ -166,6 +166,45 @@ def _changed_fields(params: PlantParams | None) -> dict[str, Any]:
             if (v := getattr(params, f.name)) != getattr(default, f.name)}
 
 
+def _draw_sample(study: Study, i: int, random_axes, nominal):
+    """``(noise seed, drawn axis values, design model, rejected draws)`` of sample ``i``,
+    from its own child of the study's seed (see :func:`expand`)."""
+    ss = np.random.SeedSequence(study.seed, spawn_key=(i,))
+    draw_ss, noise_ss = ss.spawn(2)
+    rng = np.random.default_rng(draw_ss)
+    noise_seed = int(noise_ss.generate_state(1, dtype=np.uint32)[0])
+    drawn = {a.name: a.draw(rng) for a in random_axes}
+    rejections = 0
+    if study.model_draw is not None:
+        model, rejections = draw_table2_model(
+            rng, study.model_draw.sd_scale,
+            nominal if study.model_draw.center == "design" else None,
+            study.model_draw.mode)
+    else:
+        model = dict(nominal)
+    return noise_seed, drawn, model, rejections
+
+
+def _apply(values: dict, ctl: str, gains: dict, model: dict):
+    """Axis values into the point's parts: ``gains`` updated in place with ``ctl``'s
+    gains; returns ``(plant parameters, design model, the point's axes)``."""
+    plant_params: dict[str, float] = {}
+    m = dict(model)
+    axes = {}
+    for name, v in sorted(values.items()):
+        group, key = name.split(".", 1)
+        if group == "gains":
+            if GAIN_KEYS[key] != ctl:
+                continue
+            gains[key] = v
+        elif group == "plant":
+            plant_params[key] = v
+        else:
+            m[key] = int(v) if key == "d" else v
+        axes[name] = v
+    return plant_params, m, axes
+
+
 def expand(study: Study, nominal_model=None, base_params: PlantParams | None = None
            ) -> list[Point]:
     """All points of a study, in a fixed order; random values drawn here, once.
@@ -194,19 +233,7 @@ def expand(study: Study, nominal_model=None, base_params: PlantParams | None = N
     base = _changed_fields(base_params)
     random_axes = sorted(study.random, key=lambda a: a.name)
     for i in range(study.n_samples):
-        ss = np.random.SeedSequence(study.seed, spawn_key=(i,))
-        draw_ss, noise_ss = ss.spawn(2)
-        rng = np.random.default_rng(draw_ss)
-        noise_seed = int(noise_ss.generate_state(1, dtype=np.uint32)[0])
-        drawn = {a.name: a.draw(rng) for a in random_axes}
-        rejections = 0
-        if study.model_draw is not None:
-            model, rejections = draw_table2_model(
-                rng, study.model_draw.sd_scale,
-                nominal if study.model_draw.center == "design" else None,
-                study.model_draw.mode)
-        else:
-            model = dict(nominal)
+        noise_seed, drawn, model, rejections = _draw_sample(study, i, random_axes, nominal)
         for sid in study.scenarios:
             for ctl in study.controllers:
                 grid = [a for a in study.grid
@@ -215,20 +242,7 @@ def expand(study: Study, nominal_model=None, base_params: PlantParams | None = N
                     values = dict(drawn)
                     values.update(zip((a.name for a in grid), combo, strict=True))
                     gains, fmu_map = _base(study, ctl)
-                    plant_params: dict[str, float] = {}
-                    m = dict(model)
-                    axes = {}
-                    for name, v in sorted(values.items()):
-                        group, key = name.split(".", 1)
-                        if group == "gains":
-                            if GAIN_KEYS[key] != ctl:
-                                continue
-                            gains[key] = v
-                        elif group == "plant":
-                            plant_params[key] = v
-                        else:
-                            m[key] = int(v) if key == "d" else v
-                        axes[name] = v
+                    plant_params, m, axes = _apply(values, ctl, gains, model)
                     points.append(Point(
                         index=len(points), sample=i, scenario=sid, controller=ctl,
                         plant=study.plant, cycles=study.cycles,

@@ -142,6 +142,47 @@ GAIN_MAPS = {"dfismc": ("gains.alpha", "gains.k_i", "alpha", "K_I"),
              "dsmc": ("gains.lam", "gains.k_sw", "lambda", "K_sw [deg]")}
 
 
+def _grid_panel(ax, rs, axes, xname: str, yname: str, norm):
+    """One scenario's map on a grid of both gains: the median RMSTE per cell, x where a
+    point diverged or failed, o where one saturated."""
+    xv = list(axes[xname].values)
+    yv = list(axes[yname].values)
+    z = np.full((len(yv), len(xv)), np.nan)
+    for i, yval in enumerate(yv):
+        for j, xval in enumerate(xv):
+            cell = [r for r in rs if r[xname] == xval and r[yname] == yval]
+            vals = [_y(r) for r in cell if math.isfinite(_y(r))]
+            if vals:
+                z[i, j] = float(np.median(vals))
+            status = {r["status"] for r in cell}
+            if "diverged" in status or status & set(FAILED_STATUSES):
+                ax.plot(j, i, "kx", ms=10, mew=2)
+            elif "saturated" in status:
+                ax.plot(j, i, "o", ms=12, mfc="none", mec="w", mew=1.5)
+    im = ax.imshow(z, origin="lower", norm=norm, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(len(xv)), [f"{v:g}" for v in xv])
+    ax.set_yticks(range(len(yv)), [f"{v:g}" for v in yv])
+    for i in range(len(yv)):
+        for j in range(len(xv)):
+            if np.isfinite(z[i, j]):
+                ax.text(j, i - 0.3, f"{z[i, j]:.2g}", ha="center", va="center",
+                        fontsize=6, color="w")
+    return im
+
+
+def _scatter_panel(ax, rs, axes, xname: str, yname: str, norm):
+    """One scenario's map of drawn gains: a point per run, x where it diverged or failed."""
+    ok = [r for r in rs if math.isfinite(_y(r))]
+    im = ax.scatter([r[xname] for r in ok], [r[yname] for r in ok],
+                    c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
+    bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
+    ax.scatter([r[xname] for r in bad], [r[yname] for r in bad], marker="x",
+               color="k", s=30)
+    if axes[yname].form in ("logspace", "loguniform"):
+        ax.set_yscale("log")
+    return im
+
+
 def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path | None:
     """RMSTE map over a law's gain pair (DFISMC: alpha, K_I; DSMC: lambda, K_sw).
 
@@ -164,38 +205,8 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
     im = None
     for ax, sid in zip(axs.flat, study.scenarios, strict=True):
         rs = [r for r in rows if r["controller"] == controller and r["scenario"] == sid]
-        if grid:
-            xv = list(axes[xname].values)
-            yv = list(axes[yname].values)
-            z = np.full((len(yv), len(xv)), np.nan)
-            for i, yval in enumerate(yv):
-                for j, xval in enumerate(xv):
-                    cell = [r for r in rs if r[xname] == xval and r[yname] == yval]
-                    vals = [_y(r) for r in cell if math.isfinite(_y(r))]
-                    if vals:
-                        z[i, j] = float(np.median(vals))
-                    status = {r["status"] for r in cell}
-                    if "diverged" in status or status & set(FAILED_STATUSES):
-                        ax.plot(j, i, "kx", ms=10, mew=2)
-                    elif "saturated" in status:
-                        ax.plot(j, i, "o", ms=12, mfc="none", mec="w", mew=1.5)
-            im = ax.imshow(z, origin="lower", norm=norm, cmap="viridis", aspect="auto")
-            ax.set_xticks(range(len(xv)), [f"{v:g}" for v in xv])
-            ax.set_yticks(range(len(yv)), [f"{v:g}" for v in yv])
-            for i in range(len(yv)):
-                for j in range(len(xv)):
-                    if np.isfinite(z[i, j]):
-                        ax.text(j, i - 0.3, f"{z[i, j]:.2g}", ha="center", va="center",
-                                fontsize=6, color="w")
-        else:
-            ok = [r for r in rs if math.isfinite(_y(r))]
-            im = ax.scatter([r[xname] for r in ok], [r[yname] for r in ok],
-                            c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
-            bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
-            ax.scatter([r[xname] for r in bad], [r[yname] for r in bad], marker="x",
-                       color="k", s=30)
-            if axes[yname].form in ("logspace", "loguniform"):
-                ax.set_yscale("log")
+        panel = _grid_panel if grid else _scatter_panel
+        im = panel(ax, rs, axes, xname, yname, norm)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(sid, fontsize=9)
@@ -287,6 +298,55 @@ def _draw_stats(rows) -> dict[str, float]:
             "kept": len(by_sample) / (len(by_sample) + float(np.sum(rej)))}
 
 
+def _write_summary_csv(path: Path, summary) -> None:
+    """``summary.csv``: one row per scenario and controller, cells formatted."""
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
+        w.writeheader()
+        for s in summary:
+            w.writerow({k: fmt_cell(v) for k, v in s.items()})
+
+
+def _draw_figures(study: Study, rows, fig_dir: Path) -> dict[str, Path]:
+    """The study's figures that its points allow: label -> file."""
+    figs = {}
+    plots = [("rmste", plot_rmste_vs, {}),
+             ("stability", plot_stability, {"controller": "dfismc"}),
+             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
+             ("pairs", plot_pairs, {})]
+    for label, fn, kw in plots:
+        p = fn(study, rows, fig_dir / f"{study.name}_{label}.png", **kw)
+        if p is not None:
+            figs[label] = p
+    return figs
+
+
+def _pair_lines(study: Study, rows) -> list[str]:
+    """Per scenario, how often DFISMC beats DSMC on the same draw (both laws run)."""
+    lines = []
+    pairs = [p for p in _pairs(study, rows) if math.isfinite(p[1]) and math.isfinite(p[2])]
+    if pairs and set(PAPER_LAW_NAMES) <= set(study.controllers):
+        for sid in study.scenarios:
+            ps = [p for p in pairs if p[0] == sid]
+            if ps:
+                ratio = np.median([p[2] / p[1] for p in ps])
+                lines.append(f"\n{sid}: DFISMC has the lower RMSTE in "
+                             f"{sum(p[2] < p[1] for p in ps)} of {len(ps)} paired runs; "
+                             f"median ratio DFISMC/DSMC {ratio:.2f}.")
+    return lines
+
+
+def _failure_lines(rows) -> list[str]:
+    """How many points failed, by kind, and the first one's error (none: no line)."""
+    errors = [r for r in rows if r["status"] in FAILED_STATUSES]
+    if not errors:
+        return []
+    kinds = {k: sum(r["status"] == k for r in errors) for k in FAILED_STATUSES}
+    how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
+        f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
+    return [f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`."]
+
+
 def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
                  ) -> dict[str, Any]:
     """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
@@ -300,21 +360,8 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
     fig_dir.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(rows)
-    with (out / "summary.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
-        w.writeheader()
-        for s in summary:
-            w.writerow({k: fmt_cell(v) for k, v in s.items()})
-    figs = {}
-    stem = study.name
-    plots = [("rmste", plot_rmste_vs, {}),
-             ("stability", plot_stability, {"controller": "dfismc"}),
-             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
-             ("pairs", plot_pairs, {})]
-    for label, fn, kw in plots:
-        p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
-        if p is not None:
-            figs[label] = p
+    _write_summary_csv(out / "summary.csv", summary)
+    figs = _draw_figures(study, rows, fig_dir)
     scored = (f"{study.cycles} recorded cycles after {study.warmup_cycles} warm-up cycle(s)"
               if study.warmup_cycles else f"{study.cycles} cycles scored from the start")
     lines = [f"Study `{study.name}` ({study.source}): {len(rows)} points, plant "
@@ -333,21 +380,7 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
             f"kept models: {ds['dc_min']:.3g} to {ds['dc_max']:.3g} deg/MPa (median "
             f"{ds['dc_median']:.3g}); dead time {ds['d_min']} to {ds['d_max']} samples.")
     lines.append("\n" + md_table(summary))
-    pairs = [p for p in _pairs(study, rows) if math.isfinite(p[1]) and math.isfinite(p[2])]
-    if pairs and set(PAPER_LAW_NAMES) <= set(study.controllers):
-        for sid in study.scenarios:
-            ps = [p for p in pairs if p[0] == sid]
-            if ps:
-                ratio = np.median([p[2] / p[1] for p in ps])
-                lines.append(f"\n{sid}: DFISMC has the lower RMSTE in "
-                             f"{sum(p[2] < p[1] for p in ps)} of {len(ps)} paired runs; "
-                             f"median ratio DFISMC/DSMC {ratio:.2f}.")
-    errors = [r for r in rows if r["status"] in FAILED_STATUSES]
-    if errors:
-        kinds = {k: sum(r["status"] == k for r in errors) for k in FAILED_STATUSES}
-        how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
-            f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
-        lines.append(f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`.")
+    lines += _pair_lines(study, rows) + _failure_lines(rows)
     body = "\n".join(lines)
     md_dir = Path(doc).parent if doc else out
     fig_md = "\n".join(f"\n![{study.name} {label}]({os.path.relpath(p, md_dir)})"
