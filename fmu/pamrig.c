@@ -144,32 +144,16 @@ static int split_delay(pamrig *r, double delay, double dt, char *msg, size_t len
     return PAMRIG_OK;
 }
 
-int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
-                pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t len)
+/* Plant.__init__, PlantParams.slip_per_pa and MaxwellSlip.__init__: the terms a step
+ * reads, derived once from the configuration */
+static int derive_terms(pamrig *r, char *msg, size_t len)
 {
-    const pamrig_plant_params *p;
-    const pamrig_force *f;
-    long n_hist = 1;
-    int i, rc;
-    memset(r, 0, sizeof(*r));
-    if (cfg == NULL || m == NULL || d == NULL || alloc == NULL || release == NULL) {
-        SAY(msg, len, "pamrig_init needs a configuration, a model, its data and an allocator");
-        return PAMRIG_EPARAM;
-    }
-    rc = check_config(cfg, m, msg, len);
-    if (rc != PAMRIG_OK) return rc;
-    r->cfg = *cfg;
-    p = &r->cfg.plant;
-    f = &r->cfg.force;
-    r->m = m;
-    r->d = d;
-    r->alloc = alloc;
-    r->release = release;
-    /* Plant.__init__ */
-    r->nsub = (int)floor(cfg->ts / m->opt.timestep + 0.5);
+    const pamrig_plant_params *p = &r->cfg.plant;
+    const pamrig_force *f = &r->cfg.force;
+    int i;
+    r->nsub = (int)floor(r->cfg.ts / r->m->opt.timestep + 0.5);
     r->radius = p->pulley_radius_m;
     r->b_per_pa = p->muscle_damping_ns_per_m_mpa / PAMRIG_MPA;
-    /* PlantParams.slip_per_pa */
     r->slip_per_pa = p->hysteresis_frac * p->hysteresis_scale * f->area_m2;
     r->k_ret = p->return_stiffness_nm_per_rad;
     r->linear_spring = isinf(p->return_saturation_deg);
@@ -181,31 +165,58 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
     r->tanh_inv_w = 1.0 / p->tanh_friction_rate_rad_s;
     r->tau[0] = p->valve_tau_fill_s;
     r->tau[1] = p->valve_tau_exhaust_s;
-    r->delay_periods = p->transport_delay_s / cfg->ts;
+    r->delay_periods = p->transport_delay_s / r->cfg.ts;
     r->ring = (long)ceil(r->delay_periods) + 2;
     if (r->ring < 2) r->ring = 2;
-    rc = split_delay(r, p->transport_delay_s, m->opt.timestep, msg, len);
-    if (rc != PAMRIG_OK) return rc;
     r->v_per_deg = p->pot_excitation_v / p->pot_travel_deg;
     r->lsb = 2.0 * p->adc_range_v / ldexp(1.0, p->adc_bits);
     r->code_max = (1LL << (p->adc_bits - 1)) - 1;
     r->v_mid = 0.5 * p->pot_excitation_v;
-    /* MaxwellSlip.__init__ */
     r->n_slip = p->n_hysteresis_weights;
     for (i = 0; i < r->n_slip; i++) {
         r->w[i] = p->hysteresis_weights[i];
         r->inv_delta[i] = 1.0 / p->hysteresis_preslip_m[i];
     }
-    for (i = 0; i < m->nu; i++) {
-        if (m->actuator_history[2 * i] > n_hist) n_hist = m->actuator_history[2 * i];
+    return split_delay(r, p->transport_delay_s, r->m->opt.timestep, msg, len);
+}
+
+/* the command ring of the dead time and a buffer as long as MuJoCo's longest history */
+static int allocate(pamrig *r, char *msg, size_t len)
+{
+    long n_hist = 1;
+    int i;
+    for (i = 0; i < r->m->nu; i++) {
+        if (r->m->actuator_history[2 * i] > n_hist) n_hist = r->m->actuator_history[2 * i];
     }
-    r->cmds = (double *)alloc((size_t)(2 * r->ring), sizeof(double));
-    r->history = (double *)alloc((size_t)n_hist, sizeof(double));
+    r->cmds = (double *)r->alloc((size_t)(2 * r->ring), sizeof(double));
+    r->history = (double *)r->alloc((size_t)n_hist, sizeof(double));
     if (r->cmds == NULL || r->history == NULL) {
         pamrig_free(r);
         SAY(msg, len, "out of memory for the command ring (%ld periods)", r->ring);
         return PAMRIG_ENOMEM;
     }
+    return PAMRIG_OK;
+}
+
+int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
+                pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t len)
+{
+    int rc;
+    memset(r, 0, sizeof(*r));
+    if (cfg == NULL || m == NULL || d == NULL || alloc == NULL || release == NULL) {
+        SAY(msg, len, "pamrig_init needs a configuration, a model, its data and an allocator");
+        return PAMRIG_EPARAM;
+    }
+    rc = check_config(cfg, m, msg, len);
+    if (rc != PAMRIG_OK) return rc;
+    r->cfg = *cfg;
+    r->m = m;
+    r->d = d;
+    r->alloc = alloc;
+    r->release = release;
+    rc = derive_terms(r, msg, len);
+    if (rc == PAMRIG_OK) rc = allocate(r, msg, len);
+    if (rc != PAMRIG_OK) return rc;
     r->failed = 1;  /* until the first reset */
     return PAMRIG_OK;
 }

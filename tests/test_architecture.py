@@ -22,9 +22,6 @@ MAX_MODULE_LINES = 500
 #: name is the package or starts with it); the rest of the tree keeps the 80 lines above.
 SHORT_FUNCTION_PACKAGES = {"controllers", "pamsim.studies", "pamsim.identification"}
 MAX_SHORT_FUNCTION_LINES = 60
-#: The C sources of fmu/ held to the same 60 lines per function.
-SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",
-                    "pamloop.c"}
 
 
 def _modules():
@@ -183,8 +180,8 @@ def _c_functions(text: str):
 def test_the_c_functions_stay_small():
     sources = ROOT / "fmu"
     found = {path.name: list(_c_functions(path.read_text()))
-             for path in sorted(sources.glob("*.c")) if path.name in SHORT_FUNCTION_C}
-    assert set(found) == SHORT_FUNCTION_C
+             for path in sorted(sources.glob("*.c"))}  # every C source, held to 60 lines
+    assert {"pamctl.c", "pamrig.c", "pamloop.c", "instance.c"} <= set(found)
     assert all(len(fns) >= 3 for fns in found.values())  # the scanner sees the functions
     long_functions = [f"fmu/{name}:{line} {fn}: {n} lines" for name, fns in found.items()
                       for fn, line, n in fns if n > MAX_SHORT_FUNCTION_LINES]
