@@ -9,9 +9,9 @@ import pytest
 from pamsim import plotting
 
 ROOT = Path(__file__).resolve().parent.parent
-#: Modules that still call savefig themselves: the sweeps' report and the recordings'
-#: figure. Every other figure of pamsim is written by plotting.save.
-SAVED_ON_THEIR_OWN = {"pamsim/sweeps/report.py", "pamsim/recording/files.py"}
+#: Modules that still call savefig themselves: none, every figure of pamsim is written
+#: by plotting.save.
+SAVED_ON_THEIR_OWN: set[str] = set()
 
 
 def test_save_writes_at_one_resolution_makes_the_folder_and_closes(tmp_path):

@@ -52,6 +52,30 @@ def _check_pressure(name: str, p_mpa: float, p_max_mpa: float) -> float:
     return p
 
 
+def _checked_rates(load_kg, p0_mpa, ts, physics_dt, p_max: float):
+    """The load [kg], P0 [MPa], the control period and the physics step [s] as floats and
+    the physics steps per period; ConfigError naming the first that cannot be run."""
+    load_kg = as_float("load_kg", load_kg, "kg")
+    p0_mpa = as_float("P0", p0_mpa, "MPa")
+    ts = as_float("ts", ts, "s")
+    if not load_kg >= 0:
+        raise ConfigError(f"load_kg must be a mass >= 0 kg, got {load_kg!r}")
+    if not (math.isfinite(p0_mpa) and 0.0 <= p0_mpa <= p_max):
+        raise ConfigError(f"P0 must be within the valve's range [0, {p_max}] MPa, "
+                          f"got {p0_mpa!r}")
+    if not (math.isfinite(ts) and ts > 0):
+        raise ConfigError(f"ts must be > 0 s, got {ts!r}")
+    if physics_dt is None:
+        physics_dt = ts / PHYSICS_SUBSTEPS
+    if not (math.isfinite(physics_dt) and 0 < physics_dt <= ts):
+        raise ConfigError(f"physics_dt must be in (0, ts={ts!r}] s, got {physics_dt!r}")
+    nsub = round(ts / physics_dt)
+    if not np.isclose(nsub * physics_dt, ts, rtol=1e-9, atol=0.0):
+        raise ConfigError(f"ts={ts!r} s is not a whole multiple of physics_dt="
+                          f"{physics_dt!r} s")
+    return load_kg, p0_mpa, ts, physics_dt, nsub
+
+
 class Plant:
     """The MuJoCo rig with the interface of :class:`pamsim.plant.LinearPlant`.
 
@@ -105,25 +129,8 @@ class Plant:
         self.params = params if params is not None else PlantParams()
         if not isinstance(self.params, PlantParams):
             raise ConfigError(f"params must be a PlantParams, got {type(params).__name__}")
-        load_kg = as_float("load_kg", load_kg, "kg")
-        p0_mpa = as_float("P0", p0_mpa, "MPa")
-        ts = as_float("ts", ts, "s")
-        if not load_kg >= 0:
-            raise ConfigError(f"load_kg must be a mass >= 0 kg, got {load_kg!r}")
-        p_max = self.params.p_max_mpa
-        if not (math.isfinite(p0_mpa) and 0.0 <= p0_mpa <= p_max):
-            raise ConfigError(f"P0 must be within the valve's range [0, {p_max}] MPa, "
-                              f"got {p0_mpa!r}")
-        if not (math.isfinite(ts) and ts > 0):
-            raise ConfigError(f"ts must be > 0 s, got {ts!r}")
-        if physics_dt is None:
-            physics_dt = ts / PHYSICS_SUBSTEPS
-        if not (math.isfinite(physics_dt) and 0 < physics_dt <= ts):
-            raise ConfigError(f"physics_dt must be in (0, ts={ts!r}] s, got {physics_dt!r}")
-        nsub = round(ts / physics_dt)
-        if not np.isclose(nsub * physics_dt, ts, rtol=1e-9, atol=0.0):
-            raise ConfigError(f"ts={ts!r} s is not a whole multiple of physics_dt="
-                              f"{physics_dt!r} s")
+        load_kg, p0_mpa, ts, physics_dt, nsub = _checked_rates(
+            load_kg, p0_mpa, ts, physics_dt, self.params.p_max_mpa)
         self.load_kg = float(load_kg)
         self.p0_mpa = float(p0_mpa)
         self.ts = float(ts)
@@ -148,20 +155,23 @@ class Plant:
         self._joint_constants(p)
         self._tau = (p.valve_tau_fill_s, p.valve_tau_exhaust_s)
         self._ring = max(int(math.ceil(p.transport_delay_s / self.ts)) + 2, 2)
-        # the delay in physics steps as MuJoCo's zero-order-held history applies it:
-        # whole control periods and the physics steps of the period before it arrives
-        n_delay = round(p.transport_delay_s / self.physics_dt)
-        if not math.isclose(n_delay * self.physics_dt, p.transport_delay_s, rel_tol=1e-9,
-                            abs_tol=1e-12):
-            raise ConfigError(f"transport_delay_s={p.transport_delay_s!r} s is not a whole "
-                              f"number of physics steps of {self.physics_dt!r} s")
-        self._delay_whole, self._delay_first = divmod(n_delay, self._nsub)
+        self._delay_steps(p)
         # pot + ADC: volts per degree, LSB [V]
         self._v_per_deg = p.pot_excitation_v / p.pot_travel_deg
         self._lsb = 2.0 * p.adc_range_v / 2 ** p.adc_bits
         self._code_max = 2 ** (p.adc_bits - 1) - 1
         self._v_mid = 0.5 * p.pot_excitation_v
         self.reset()
+
+    def _delay_steps(self, p: PlantParams) -> None:
+        """The delay in physics steps as MuJoCo's zero-order-held history applies it:
+        whole control periods and the physics steps of the period before it arrives."""
+        n_delay = round(p.transport_delay_s / self.physics_dt)
+        if not math.isclose(n_delay * self.physics_dt, p.transport_delay_s, rel_tol=1e-9,
+                            abs_tol=1e-12):
+            raise ConfigError(f"transport_delay_s={p.transport_delay_s!r} s is not a whole "
+                              f"number of physics steps of {self.physics_dt!r} s")
+        self._delay_whole, self._delay_first = divmod(n_delay, self._nsub)
 
     def _joint_constants(self, p: PlantParams) -> None:
         """The spring's, the damping's and the friction's constants (Plant.__init__)."""

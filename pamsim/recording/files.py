@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import plotting
 from ..errors import ConfigError, DataError
 from ..loop import RunRecord
 from ..outputs import replacing
@@ -249,11 +250,6 @@ def plot_recording(path: str | Path, out_png: str | Path, *, title: str | None =
     shows what the viewer would; names and colours are those of :data:`SERIES`.
     Panels without data are left out.
     """
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-
     try:
         with warnings.catch_warnings():
             # a cut file also draws rerun's "no footer" warning: the error below says more
@@ -266,8 +262,8 @@ def plot_recording(path: str | Path, out_png: str | Path, *, title: str | None =
     specs = {s.path: s for s in SERIES}
     panels = [(t, [p for p in paths if p in series]) for t, paths in FIGURE_PANELS]
     panels = [(t, ps) for t, ps in panels if ps]
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
-                             figsize=(9, 2.2 * len(panels) + 0.6))
+    fig, axes = plotting.subplots(len(panels), 1, sharex=True,
+                                  figsize=(9, 2.2 * len(panels) + 0.6))
     for ax, (panel_title, paths) in zip(axes[:, 0], panels, strict=True):
         for p in paths:
             t, v = series[p]
@@ -276,16 +272,12 @@ def plot_recording(path: str | Path, out_png: str | Path, *, title: str | None =
             ax.plot(t, v, color=np.array(spec.color) / 255, lw=spec.width * 0.7,
                     ls="--" if dashed else "-", label=spec.name)
         ax.set_title(panel_title, fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
+        ax.grid(**plotting.GRID)
         ax.legend(fontsize=7, loc="upper right", ncol=2)
     axes[-1, 0].set_xlabel(f"{TIMELINE} [s]")
     fig.suptitle(title or f"rerun recording {Path(path).name}", fontsize=10)
     fig.tight_layout()
-    out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return plotting.save(fig, out_png)
 
 
 @dataclass(frozen=True)

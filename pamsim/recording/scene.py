@@ -337,18 +337,42 @@ def _log_tendons(model, record: RunRecord, rp: _Replay, rec, index, tendons, mus
     return written
 
 
+def _logged_rows(record: RunRecord, stride: int | None):
+    """The record's times [s] and the rows the moving parts are logged at."""
+    if stride is None:
+        stride = scene_stride_for(record.ts if "ts" in record.meta else 0.0)
+    if stride < 1:
+        raise ConfigError(f"stride must be >= 1, got {stride!r}")
+    t_all = times(record)
+    return t_all, np.arange(0, t_all.size, stride)
+
+
+def _angle_and_muscles(record: RunRecord, angle_column: str | None,
+                       muscles: Mapping[str, str] | None):
+    """The joint angle column [deg] and each muscle's pressure column, as
+    :func:`log_scene` defaults them."""
+    if angle_column is None:
+        angle_column = "theta_deg" if "theta_deg" in record.columns else "y_deg"
+    angle = column(record, angle_column)
+    if angle is None:
+        raise DataError(f"record has no column {angle_column!r} for the joint angle")
+    if muscles is None:
+        muscles = {name: (f"p_{sfx}_mpa" if f"p_{sfx}_mpa" in record.columns
+                          else f"p_{sfx}_cmd_mpa") for name, sfx in MUSCLES}
+    return angle, muscles
+
+
 def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
               angle_column: str | None = None, sites: Iterable[str] = ("load",),
               muscles: Mapping[str, str] | None = None, stride: int | None = None,
               p_max_mpa: float = P_MAX_MPA) -> list[str]:
-    """Send the rig in 3D: static geometry once, then per step what moves.
+    """Send the rig in 3D: static geometry and still bodies once, then what moves.
 
     The kinematics are replayed on a fresh ``MjData`` (the plant's own is left
     alone): for each logged step the hinge ``joint`` is set to the record's angle
     (``theta_deg``, the true angle, when the plant logged it, else ``y_deg``; the
     other coordinates stay at the ``home`` keyframe or ``qpos0``), then
-    ``mj_kinematics`` and ``mj_tendon`` give the body poses and the tendons' wrap
-    points. Bodies that never move get a static pose.
+    ``mj_kinematics`` and ``mj_tendon`` give the body poses and the tendons' wrap points.
 
     Parameters
     ----------
@@ -383,30 +407,16 @@ def log_scene(model, record: RunRecord, rec, *, joint: str | None = "pulley",
     """
     import mujoco  # heavy: kept off the import path of pamsim
 
-    if stride is None:
-        stride = scene_stride_for(record.ts if "ts" in record.meta else 0.0)
-    if stride < 1:
-        raise ConfigError(f"stride must be >= 1, got {stride!r}")
-    t_all = times(record)
-    rows = np.arange(0, t_all.size, stride)
-    if angle_column is None:
-        angle_column = "theta_deg" if "theta_deg" in record.columns else "y_deg"
-    angle = column(record, angle_column)
-    if angle is None:
-        raise DataError(f"record has no column {angle_column!r} for the joint angle")
-    if muscles is None:
-        muscles = {name: (f"p_{sfx}_mpa" if f"p_{sfx}_mpa" in record.columns
-                          else f"p_{sfx}_cmd_mpa") for name, sfx in MUSCLES}
+    t_all, rows = _logged_rows(record, stride)
+    angle, muscles = _angle_and_muscles(record, angle_column, muscles)
     tendons = {name: tid for name in muscles
                if (tid := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, name)) >= 0}
-    j = resolve_joint(model, joint)
-    rp = _replay(model, angle[rows] * DEG, int(model.jnt_qposadr[j]), rows)
+    qadr = int(model.jnt_qposadr[resolve_joint(model, joint)])
+    rp = _replay(model, angle[rows] * DEG, qadr, rows)
 
     rec.log(SCENE, rerun_module().ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     index = time_index(t_all[rows])
-    drawn = [g for g in range(model.ngeom) if int(model.geom_group[g]) != 3]
-    if not drawn:
-        drawn = list(range(model.ngeom))
+    drawn = [g for g in range(model.ngeom) if model.geom_group[g] != 3] or [*range(model.ngeom)]
     site_ids = _drawn_sites(model, sites, tendons)
     bpaths = _body_paths(model)
     return [*_log_bodies(model, rp, rec, index, bpaths, drawn, site_ids),

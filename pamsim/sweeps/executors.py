@@ -187,19 +187,8 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         A point's time limit with the local executor [s] (default
         :func:`~.plan.point_timeout_s`).
     """
-    if not isinstance(study, Study):
-        study = load_spec(study)
-    if executor not in EXECUTORS:
-        raise ConfigError(f"unknown executor {executor!r}; expected {', '.join(EXECUTORS)}")
-    workers = check_workers(workers, "workers") if workers is not None else os.cpu_count() or 1
-    check_plan(study, plan(study, workers), yes=True)
-    if executor == "dask" and scheduler:
-        _reach(scheduler)  # before points.csv is opened or any point drawn
-    runner = runner or run_point
-    pts = list(points) if points is not None else expand(study, base_params=base_params)
-    if runner is run_point:
-        check_controllers(pts)  # one clear error before points.csv is opened
-        say_native(pts)  # said once here, not by every worker
+    study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
+                                            points, base_params)
     say = progress or (lambda s: None)
     with FolderLock(out, "--out", notes=say):
         log = PointLog(Path(out) / POINTS_FILE, study.columns())
@@ -219,6 +208,25 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         rows.append(r)
     return StudyResult(rows=rows, computed=len(unique), skipped=len(pts) - len(todo),
                        path=log.path)
+
+
+def _prepared(study, executor: str, workers, scheduler, runner, points, base_params):
+    """:func:`run_study`'s inputs checked before points.csv is opened: the study, the
+    workers, the runner and the points (ConfigError naming the first that cannot run)."""
+    if not isinstance(study, Study):
+        study = load_spec(study)
+    if executor not in EXECUTORS:
+        raise ConfigError(f"unknown executor {executor!r}; expected {', '.join(EXECUTORS)}")
+    workers = check_workers(workers, "workers") if workers is not None else os.cpu_count() or 1
+    check_plan(study, plan(study, workers), yes=True)
+    if executor == "dask" and scheduler:
+        _reach(scheduler)  # before any point is drawn
+    runner = runner or run_point
+    pts = list(points) if points is not None else expand(study, base_params=base_params)
+    if runner is run_point:
+        check_controllers(pts)  # one clear error before points.csv is opened
+        say_native(pts)  # said once here, not by every worker
+    return study, workers, runner, pts
 
 
 def _todo(log: PointLog, pts, retry_failed: bool, say):

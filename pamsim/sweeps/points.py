@@ -166,6 +166,27 @@ def _changed_fields(params: PlantParams | None) -> dict[str, Any]:
             if (v := getattr(params, f.name)) != getattr(default, f.name)}
 
 
+def _apply_values(values: dict, ctl: str, gains: dict, model: dict):
+    """A point's swept values sorted into its gains (``gains`` updated in place), its
+    plant parameters and its design model; the axes it carries (a gain of another law
+    is not among them)."""
+    plant_params: dict[str, float] = {}
+    m = dict(model)
+    axes = {}
+    for name, v in sorted(values.items()):
+        group, key = name.split(".", 1)
+        if group == "gains":
+            if GAIN_KEYS[key] != ctl:
+                continue
+            gains[key] = v
+        elif group == "plant":
+            plant_params[key] = v
+        else:
+            m[key] = int(v) if key == "d" else v
+        axes[name] = v
+    return axes, plant_params, m
+
+
 def expand(study: Study, nominal_model=None, base_params: PlantParams | None = None
            ) -> list[Point]:
     """All points of a study, in a fixed order; random values drawn here, once.
@@ -215,20 +236,7 @@ def expand(study: Study, nominal_model=None, base_params: PlantParams | None = N
                     values = dict(drawn)
                     values.update(zip((a.name for a in grid), combo, strict=True))
                     gains, fmu_map = _base(study, ctl)
-                    plant_params: dict[str, float] = {}
-                    m = dict(model)
-                    axes = {}
-                    for name, v in sorted(values.items()):
-                        group, key = name.split(".", 1)
-                        if group == "gains":
-                            if GAIN_KEYS[key] != ctl:
-                                continue
-                            gains[key] = v
-                        elif group == "plant":
-                            plant_params[key] = v
-                        else:
-                            m[key] = int(v) if key == "d" else v
-                        axes[name] = v
+                    axes, plant_params, m = _apply_values(values, ctl, gains, model)
                     points.append(Point(
                         index=len(points), sample=i, scenario=sid, controller=ctl,
                         plant=study.plant, cycles=study.cycles,

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import plotting
 from ..docblocks import replace_block
 from ..laws import PAPER_LAW_NAMES
 from .runner import FAILED_STATUSES
@@ -52,27 +53,12 @@ def summarize(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _plt():
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-
-    return plt
-
-
 def _plain_log(ax, which: str = "both") -> None:
-    """Log axes labelled 2, 5, 10 rather than 2x10^0 (ranges here span a few decades)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: imported on use
-
-    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    """The log axes among ``which`` labelled 2, 5, 10 rather than 2x10^0 (ranges here span
+    a few decades); linear axes are left alone."""
     for name in ("x", "y") if which == "both" else (which,):
-        axis = getattr(ax, f"{name}axis")
-        if getattr(ax, f"get_{name}scale")() != "log":
-            continue
-        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_major_formatter(fmt)
-        axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
+        if getattr(ax, f"get_{name}scale")() == "log":
+            plotting.plain_log_axis(ax, name)
 
 
 _COLORS = {"dfismc": "tab:blue", "dsmc": "tab:red"}
@@ -96,7 +82,7 @@ def plot_rmste_vs(study: Study, rows, path) -> Path | None:
     names = _swept(study)
     if not names:
         return None
-    plt = _plt()
+    plt = plotting.pyplot()
     ncol = min(3, len(names))
     nrow = math.ceil(len(names) / ncol)
     fig, axs = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.3 * nrow), squeeze=False)
@@ -132,14 +118,53 @@ def plot_rmste_vs(study: Study, rows, path) -> Path | None:
     fig.suptitle(f"{study.name}: RMSTE against each swept parameter (x: diverged)",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 #: The gain pair mapped for each law: (x axis, y axis, labels).
 GAIN_MAPS = {"dfismc": ("gains.alpha", "gains.k_i", "alpha", "K_I"),
              "dsmc": ("gains.lam", "gains.k_sw", "lambda", "K_sw [deg]")}
+
+
+def _grid_panel(ax, rs, xaxis, yaxis, norm):
+    """A gain grid's cells: the median RMSTE of each (printed in it), x where a point
+    diverged or failed, o where one saturated."""
+    xv, yv = list(xaxis.values), list(yaxis.values)
+    z = np.full((len(yv), len(xv)), np.nan)
+    for i, yval in enumerate(yv):
+        for j, xval in enumerate(xv):
+            cell = [r for r in rs if r[xaxis.name] == xval and r[yaxis.name] == yval]
+            vals = [_y(r) for r in cell if math.isfinite(_y(r))]
+            if vals:
+                z[i, j] = float(np.median(vals))
+            status = {r["status"] for r in cell}
+            if "diverged" in status or status & set(FAILED_STATUSES):
+                ax.plot(j, i, "kx", ms=10, mew=2)
+            elif "saturated" in status:
+                ax.plot(j, i, "o", ms=12, mfc="none", mec="w", mew=1.5)
+    im = ax.imshow(z, origin="lower", norm=norm, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(len(xv)), [f"{v:g}" for v in xv])
+    ax.set_yticks(range(len(yv)), [f"{v:g}" for v in yv])
+    for i in range(len(yv)):
+        for j in range(len(xv)):
+            if np.isfinite(z[i, j]):
+                ax.text(j, i - 0.3, f"{z[i, j]:.2g}", ha="center", va="center",
+                        fontsize=6, color="w")
+    return im
+
+
+def _scatter_panel(ax, rs, xaxis, yaxis, norm):
+    """Randomly drawn gains: one dot per point by its RMSTE, x where it diverged or
+    failed."""
+    ok = [r for r in rs if math.isfinite(_y(r))]
+    im = ax.scatter([r[xaxis.name] for r in ok], [r[yaxis.name] for r in ok],
+                    c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
+    bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
+    ax.scatter([r[xaxis.name] for r in bad], [r[yaxis.name] for r in bad], marker="x",
+               color="k", s=30)
+    if yaxis.form in ("logspace", "loguniform"):
+        ax.set_yscale("log")
+    return im
 
 
 def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path | None:
@@ -154,7 +179,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
         return None
     from matplotlib.colors import LogNorm  # heavy: imported on use
 
-    plt = _plt()
+    plt = plotting.pyplot()
     rs_all = [r for r in rows if r["controller"] == controller]
     fig, axs = plt.subplots(1, len(study.scenarios), figsize=(4.8 * len(study.scenarios), 4),
                             squeeze=False, layout="constrained")
@@ -165,37 +190,9 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
     for ax, sid in zip(axs.flat, study.scenarios, strict=True):
         rs = [r for r in rows if r["controller"] == controller and r["scenario"] == sid]
         if grid:
-            xv = list(axes[xname].values)
-            yv = list(axes[yname].values)
-            z = np.full((len(yv), len(xv)), np.nan)
-            for i, yval in enumerate(yv):
-                for j, xval in enumerate(xv):
-                    cell = [r for r in rs if r[xname] == xval and r[yname] == yval]
-                    vals = [_y(r) for r in cell if math.isfinite(_y(r))]
-                    if vals:
-                        z[i, j] = float(np.median(vals))
-                    status = {r["status"] for r in cell}
-                    if "diverged" in status or status & set(FAILED_STATUSES):
-                        ax.plot(j, i, "kx", ms=10, mew=2)
-                    elif "saturated" in status:
-                        ax.plot(j, i, "o", ms=12, mfc="none", mec="w", mew=1.5)
-            im = ax.imshow(z, origin="lower", norm=norm, cmap="viridis", aspect="auto")
-            ax.set_xticks(range(len(xv)), [f"{v:g}" for v in xv])
-            ax.set_yticks(range(len(yv)), [f"{v:g}" for v in yv])
-            for i in range(len(yv)):
-                for j in range(len(xv)):
-                    if np.isfinite(z[i, j]):
-                        ax.text(j, i - 0.3, f"{z[i, j]:.2g}", ha="center", va="center",
-                                fontsize=6, color="w")
+            im = _grid_panel(ax, rs, axes[xname], axes[yname], norm)
         else:
-            ok = [r for r in rs if math.isfinite(_y(r))]
-            im = ax.scatter([r[xname] for r in ok], [r[yname] for r in ok],
-                            c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
-            bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
-            ax.scatter([r[xname] for r in bad], [r[yname] for r in bad], marker="x",
-                       color="k", s=30)
-            if axes[yname].form in ("logspace", "loguniform"):
-                ax.set_yscale("log")
+            im = _scatter_panel(ax, rs, axes[xname], axes[yname], norm)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(sid, fontsize=9)
@@ -204,9 +201,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
         _plain_log(cb.ax, "y")
     fig.suptitle(f"{study.name}: {controller.upper()} over ({xlabel}, {ylabel}); "
                  f"x diverged, o saturated", fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 def _pairs(study: Study, rows) -> list[tuple[str, float, float, str, str]]:
@@ -233,7 +228,7 @@ def plot_pairs(study: Study, rows, path) -> Path | None:
     pairs = [p for p in pairs if math.isfinite(p[1]) and math.isfinite(p[2])]
     if not pairs:
         return None
-    plt = _plt()
+    plt = plotting.pyplot()
     fig, ax = plt.subplots(figsize=(5, 5))
     for si, sid in enumerate(study.scenarios):
         ps = [p for p in pairs if p[0] == sid]
@@ -260,9 +255,7 @@ def plot_pairs(study: Study, rows, path) -> Path | None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 def md_table(summary: Sequence[Mapping[str, Any]]) -> str:
@@ -287,34 +280,9 @@ def _draw_stats(rows) -> dict[str, float]:
             "kept": len(by_sample) / (len(by_sample) + float(np.sum(rej)))}
 
 
-def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
-                 ) -> dict[str, Any]:
-    """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
-
-    With ``doc`` (a markdown file holding ``<!-- sweep-report:begin NAME -->`` and
-    ``<!-- sweep-report:end NAME -->``), the block between the two marks is replaced
-    by the generated summary.
-    """
-    out = Path(out)
-    fig_dir = Path(fig_dir) if fig_dir else out
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(rows)
-    with (out / "summary.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
-        w.writeheader()
-        for s in summary:
-            w.writerow({k: fmt_cell(v) for k, v in s.items()})
-    figs = {}
-    stem = study.name
-    plots = [("rmste", plot_rmste_vs, {}),
-             ("stability", plot_stability, {"controller": "dfismc"}),
-             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
-             ("pairs", plot_pairs, {})]
-    for label, fn, kw in plots:
-        p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
-        if p is not None:
-            figs[label] = p
+def _summary_lines(study: Study, rows, summary, command: str) -> list[str]:
+    """The summary's paragraphs: what was run and by which sources, the design
+    models drawn, the table, the paired comparison and the failed points."""
     scored = (f"{study.cycles} recorded cycles after {study.warmup_cycles} warm-up cycle(s)"
               if study.warmup_cycles else f"{study.cycles} cycles scored from the start")
     lines = [f"Study `{study.name}` ({study.source}): {len(rows)} points, plant "
@@ -348,6 +316,38 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
         how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
             f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
         lines.append(f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`.")
+    return lines
+
+
+def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
+                 ) -> dict[str, Any]:
+    """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
+
+    With ``doc`` (a markdown file holding ``<!-- sweep-report:begin NAME -->`` and
+    ``<!-- sweep-report:end NAME -->``), the block between the two marks is replaced
+    by the generated summary.
+    """
+    out = Path(out)
+    fig_dir = Path(fig_dir) if fig_dir else out
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(rows)
+    with (out / "summary.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
+        w.writeheader()
+        for s in summary:
+            w.writerow({k: fmt_cell(v) for k, v in s.items()})
+    figs = {}
+    stem = study.name
+    plots = [("rmste", plot_rmste_vs, {}),
+             ("stability", plot_stability, {"controller": "dfismc"}),
+             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
+             ("pairs", plot_pairs, {})]
+    for label, fn, kw in plots:
+        p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
+        if p is not None:
+            figs[label] = p
+    lines = _summary_lines(study, rows, summary, command)
     body = "\n".join(lines)
     md_dir = Path(doc).parent if doc else out
     fig_md = "\n".join(f"\n![{study.name} {label}]({os.path.relpath(p, md_dir)})"
