@@ -11,7 +11,7 @@ from controllers import PAPER_TS
 from ..checks import check_run_length, check_workers, output_dir
 from ..errors import ConfigError
 from ..recording.viewer import open_viewer, viewer_command
-from ..studies.reproduce import reproduce
+from ..studies.reproduce import DEFAULT_WORKERS, reproduce
 from ..studies.track import DEFAULT_WARMUP_CYCLES
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from .common import add_plant_params_arg, add_rerun_args, check_rerun, plant_params, print_json
@@ -60,7 +60,8 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR",
                    help="report folder (default out; `--out docs` regenerates docs/results.md)")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
-    p.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
+                   help=f"worker processes (default {DEFAULT_WORKERS})")
     p.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="recorded cycles per run")
     p.add_argument("--warmup-cycles", type=int, default=DEFAULT_WARMUP_CYCLES,
                    help="cycles run before the recorded ones and left out of the metrics "

@@ -55,6 +55,13 @@ class ExperimentResult:
     fit: SOPDTFit
     elapsed_s: float = 0.0  #: wall time of the run and the fit [s]
     run_s: float = 0.0  #: wall time of the run alone (plant construction and steps) [s]
+    engine: str = "python"  #: what stepped the plant: the Python plant or the native rig
+
+    @property
+    def sim_s(self) -> float:
+        """Simulated time of the run [s]: ``u.size - 1`` periods (``u[-1]`` is never
+        applied)."""
+        return (self.u.size - 1) * self.ts
 
     @property
     def t(self) -> np.ndarray:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import DEFAULT_LIMITS_MPA
+from controllers import DEFAULT_LIMITS_MPA, PAPER_TS
 
 from ..trajectories import SINE_FREQS_HZ
 from .mujoco_plant import Plant
 
-__all__ = ["authority"]
+__all__ = ["authority", "authority_sim_s"]
 
 
 def authority(load_kg: float, freqs_hz=SINE_FREQS_HZ, u_mpa: float = DEFAULT_LIMITS_MPA[1],
@@ -24,9 +24,18 @@ def authority(load_kg: float, freqs_hz=SINE_FREQS_HZ, u_mpa: float = DEFAULT_LIM
     for f in freqs_hz:
         plant = Plant(load_kg=load_kg, sensor_noise=False, params=params)
         plant.reset(0.0)
-        n = int(round(cycles / f / plant.ts))
+        n = _periods(f, cycles, plant.ts)
         w = 2.0 * np.pi * f * plant.ts
         y = np.array([plant.step(u_mpa * np.sin(w * k)) for k in range(n)])
         half = y[n // 2:]
         out[f] = float(0.5 * (half.max() - half.min()))
     return out
+
+
+def _periods(f_hz: float, cycles: int, ts: float) -> int:
+    return int(round(cycles / f_hz / ts))
+
+
+def authority_sim_s(freqs_hz=SINE_FREQS_HZ, cycles: int = 6, ts: float = PAPER_TS) -> float:
+    """Simulated time of one :func:`authority` [s] (for the speed figures)."""
+    return float(sum(_periods(f, cycles, ts) for f in freqs_hz) * ts)

@@ -37,7 +37,7 @@ from ..identification.report import plot_fits, table2_markdown
 from ..identification.runner import run_experiments
 from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
 from ..metrics import cycle_rmste, learning_summary
-from ..plant.authority import authority
+from ..plant.authority import authority, authority_sim_s
 from ..plant.factory import PlantFactory
 from ..progress import bar
 from ..recording.files import log_run, recording_path
@@ -49,7 +49,13 @@ from .figures import plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
-__all__ = ["reproduce", "FIGURES", "ROLES", "PAPER_COLUMNS"]
+__all__ = ["reproduce", "FIGURES", "ROLES", "PAPER_COLUMNS", "JSON_KEYS",
+           "DEFAULT_WORKERS"]
+
+#: Worker processes of a reproduce by default.
+DEFAULT_WORKERS = 2
+#: Keys of the ``pamsim reproduce --json`` document (a contract).
+JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs")
 
 #: Figure keys and file names, after the paper's figures they stand for.
 FIGURES = {"fig2": "fig2_identification.png", "fig4": "fig4_sines_noload.png",
@@ -81,8 +87,9 @@ def _law_keys(controller: str, spec_gains: dict) -> dict[str, Any]:
             "disturbance_observer": bool(spec_gains.get("disturbance_observer", True))}
 
 
-def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict]:
-    """Worker: one run; returns its row and light columns for the figures."""
+def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
+    """Worker: one run; returns its row, light columns for the figures and what it
+    simulated (``sim_s`` with any warm-up [s], ``engine``)."""
     spec, rerun_dir = args
     res = track(spec)
     rec = res.record
@@ -97,16 +104,18 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict]:
            "warmup_cycles": spec.warmup_cycles, **learning_summary(per),
            "rmste_cycles_deg": per}
     keep = {k: c[k].astype(np.float32) for k in ("t_s", "ref_deg", "y_deg", "u_mpa")}
-    return row, keep
+    ran = {"sim_s": len(rec) * rec.ts, "engine": rec.meta.get("engine", "python")}
+    return row, keep, ran
 
 
 def _task(task: tuple) -> Any:
-    """Worker: one run (:func:`_run`) or the authority of one load."""
+    """Worker: one run (:func:`_run`) or the authority of one load (with its wall time)."""
     kind, arg = task
     if kind == "run":
         return _run(arg)
     load, params = arg
-    return authority(load, params=params)
+    wall0 = time.perf_counter()
+    return authority(load, params=params), time.perf_counter() - wall0
 
 
 def _task_name(task: tuple) -> str:
@@ -137,7 +146,7 @@ def _collect(results) -> tuple[dict[str, list], dict]:
     (role, load, scenario, law)."""
     rows: dict[str, list] = {role: [] for role in ROLES}
     cols: dict = {}
-    for role, spec, row, keep in results:
+    for role, spec, row, keep, _ in results:
         if spec.controller in PAPER_LAW_NAMES:
             row = {**row, **paper_row(spec.scenario, spec.controller, spec.load_kg)}
         rows[role].append(row)
@@ -176,21 +185,37 @@ def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
         plan = specs(ident.chosen.fit.model)
         tasks = ([("run", (s, str(rerun_dir) if rerun_dir else None)) for _, s in plan]
                  + [("authority", (load, params)) for load in LOADS_KG])
-        results, auth = [], {}
+        results, auth, walls = [], {}, {}
         roles = iter(plan)
         with bar(len(plan), "reproduce", enabled=progress) as pbar:
             for task, out in zip(tasks, pool.map(_task, tasks, name=_task_name), strict=True):
                 if task[0] != "run":
-                    auth[task[1][0]] = out
+                    auth[task[1][0]] = out[0]
+                    walls[task[1][0]] = out[1]
                     continue
                 role, spec = next(roles)
                 results.append((role, spec, *out))
                 pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
                 pbar.update(1)
-    return ident, results, auth
+    return ident, results, auth, walls
 
 
-def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
+def _runs(ident, results, auth_walls: dict) -> list[dict[str, Any]]:
+    """Every run reproduce made, in order: its name, simulated and wall time [s] and what
+    stepped it (``"native"`` or ``"python"``)."""
+    out = [{"kind": "identification", "name": e.name, "sim_s": e.sim_s, "wall_s": e.run_s,
+            "engine": e.engine} for e in ident.experiments]
+    for role, spec, row, _, ran in results:  # a warm-up is simulated too
+        out.append({"kind": "tracking", "name": f"{role} {spec.scenario} {spec.load_kg:g} kg "
+                                                f"{spec.controller}",
+                    "sim_s": ran["sim_s"], "wall_s": row["wall_s"], "engine": ran["engine"]})
+    for load, wall in auth_walls.items():
+        out.append({"kind": "authority", "name": f"authority {load:g} kg",
+                    "sim_s": authority_sim_s(), "wall_s": wall, "engine": "python"})
+    return out
+
+
+def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_CYCLES,
               warmup_cycles: int = DEFAULT_WARMUP_CYCLES, rerun_dir=None,
               progress: bool = True, command: str = "pamsim reproduce",
               params=None) -> dict[str, Any]:
@@ -199,14 +224,16 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     ``params`` (:class:`~pamsim.plant.PlantParams`) replaces the default plant, for
     the identification, every run and the authority.
 
-    Returns the ``--json`` document ``{"identification", "rows", "beyond_rows",
-    "wall_s"}``: ``rows`` are the paper's columns (:data:`PAPER_COLUMNS`, Table 3
-    gains), each a track document with the paper's MTE and RMSTE; ``beyond_rows`` the
-    learning law and the PI-Smith baseline, each with the memoryless law beside it.
-    Every row carries ``variant``, ``disturbance_observer``, ``cycles``,
-    ``warmup_cycles``, ``rmste_first_cycle_deg``, ``rmste_last5_deg`` and the per-cycle
-    ``rmste_cycles_deg``. results.json adds ``variant_rows`` (the printed law, DSMC
-    with its observer) and the retuned runs.
+    Returns the ``--json`` document (:data:`JSON_KEYS`): ``rows`` are the paper's
+    columns (:data:`PAPER_COLUMNS`, Table 3 gains), each a track document with the
+    paper's MTE and RMSTE; ``beyond_rows`` the learning law and the PI-Smith baseline,
+    each with the memoryless law beside it. Every row carries ``variant``,
+    ``disturbance_observer``, ``cycles``, ``warmup_cycles``, ``rmste_first_cycle_deg``,
+    ``rmste_last5_deg`` and the per-cycle ``rmste_cycles_deg``. ``runs`` lists every
+    run made (identification, tracking, authority) with its ``sim_s``, ``wall_s`` and
+    ``engine``; ``sim_s`` is their sum and ``wall_s`` the whole command's [s].
+    results.json adds ``variant_rows`` (the printed law, DSMC with its observer) and
+    the retuned runs, and leaves out ``runs`` (machine-dependent).
     """
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -215,8 +242,9 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     if rerun_dir is not None:
         Path(rerun_dir).mkdir(parents=True, exist_ok=True)
     tuned = load_tuned()
-    ident, results, auth = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params),
-                                    params, workers, rerun_dir, progress)
+    ident, results, auth, auth_walls = _run_all(
+        lambda m: _specs(m, cycles, warmup_cycles, params), params, workers, rerun_dir, progress)
+    runs = _runs(ident, results, auth_walls)
     rows, cols = _collect(results)
     rows["beyond"] = beyond.beyond_rows(rows)
     warm_s = {sid: warmup_cycles * scenario(sid).period_s for sid in SCENARIOS}
@@ -228,9 +256,12 @@ def reproduce(out_dir, *, workers: int = 2, cycles: int = DEFAULT_CYCLES,
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
     (out_dir / "results.md").write_text(md)
+    sim_s = float(sum(r["sim_s"] for r in runs))
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
-           "beyond_rows": rows["beyond"], "wall_s": wall}
-    full = {**doc, "variant_rows": rows["printed"] + rows["observer"],
+           "beyond_rows": rows["beyond"], "wall_s": wall, "sim_s": sim_s, "runs": runs}
+    # the committed results hold no engine or per-run timing: those depend on the machine
+    full = {**{k: v for k, v in doc.items() if k != "runs"},
+            "variant_rows": rows["printed"] + rows["observer"],
             "retuned_rows": rows["retuned"],
             "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}}
     (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
