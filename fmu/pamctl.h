@@ -18,8 +18,9 @@
 extern "C" {
 #endif
 
-/* Sliding surface (which law). */
-enum { PAMCTL_LAW_DFISMC = 0, PAMCTL_LAW_DSMC = 1 };
+/* Sliding surface (which law); PAMCTL_LAW_PISMITH is the PI-Smith baseline of
+ * fmu/pismith.h, which the native loop runs beside these (no FMU, no pamctl_step). */
+enum { PAMCTL_LAW_DFISMC = 0, PAMCTL_LAW_DSMC = 1, PAMCTL_LAW_PISMITH = 2 };
 /* Variant of the law (controllers.smc.VARIANTS, in that order). */
 enum { PAMCTL_VARIANT_DELAY = 0, PAMCTL_VARIANT_PAPER = 1, PAMCTL_VARIANT_REPETITIVE = 2 };
 /* Disturbance predictor of the delay and repetitive variants ("gain", "hold"). */

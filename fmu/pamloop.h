@@ -37,7 +37,8 @@ typedef struct {
 
 /* Run n_steps periods from rest at theta0 [deg].
  *   ctl_real, ctl_ints: the controller's variables by value reference, as a controller
- *     FMU holds them (fmu/variables.py); law: its name there ("dfismc", "dsmc");
+ *     FMU holds them (fmu/variables.py); law: its name there ("dfismc", "dsmc", or
+ *     "pi-smith", the baseline of pismith.h with the loop's own variables);
  *   ref: the reference at k = 0 .. n_steps + preview - 1 [deg], preview = the law's;
  *   p0_mpa, p_max_mpa: eq. 3 of the loop (run_loop's: the actuator's P0, the valves'
  *     range of pamsim.pressure);

@@ -35,7 +35,7 @@ from controllers.smc import DEFAULT_MEMORY_S, DEFAULT_REACH, DFISMC, REACH_REPET
 from pamsim.pressure import P0_MPA, P_MAX_MPA
 
 __all__ = ["VARIABLES", "ENUMERATIONS", "UNITS", "CONSTANTS", "LAWS", "MODEL_NAMES",
-           "INITIAL_DEPENDENCIES"]
+           "INITIAL_DEPENDENCIES", "NATIVE_LAWS", "NATIVE_VARIABLES"]
 
 #: Controllers with an FMU, and the ``PAMCTL_LAW_*`` constant of fmu/pamctl.h.
 LAWS = {"dfismc": "PAMCTL_LAW_DFISMC", "dsmc": "PAMCTL_LAW_DSMC"}
@@ -185,3 +185,20 @@ VARIABLES = [
 #: and preview is d + 1 or 1 by the variant. An output not named here starts at 0 whatever
 #: the parameters. No initial unknown depends on an input.
 INITIAL_DEPENDENCIES = {"P_A": ("P0",), "P_P": ("P0",), "preview": ("d", "variant")}
+
+#: Laws of the native closed loop (fmu/pamloop.c): the FMUs' laws and the PI-Smith
+#: baseline (fmu/pismith.c), which has no FMU.
+NATIVE_LAWS = {**LAWS, "pi-smith": "PAMCTL_LAW_PISMITH"}
+#: Parameters only the native loop's PI-Smith has (no FMU variable, no pamctl_params
+#: field: pamloop.c reads them by value reference); the gains arrive resolved by
+#: controllers.PISmith (its SIMC rule), the design model and limits as above.
+NATIVE_VARIABLES = [
+    _v("kp", 60, "real", "parameter", "fixed", 0.0, None, None, ("pi-smith",),
+       "PI-Smith: proportional gain [MPa/deg]"),
+    _v("ti", 61, "real", "parameter", "fixed", 1.0, "s", None, ("pi-smith",),
+       "PI-Smith: integral time"),
+    _v("tt", 62, "real", "parameter", "fixed", 1.0, "s", None, ("pi-smith",),
+       "PI-Smith: tracking time of the anti-windup"),
+    _v("feedforward", 63, "real", "parameter", "fixed", 1.0, None, None, ("pi-smith",),
+       "PI-Smith: weight of the reference feedforward, in [0, 1]"),
+]

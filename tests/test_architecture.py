@@ -24,7 +24,7 @@ SHORT_FUNCTION_PACKAGES = {"controllers", "pamsim.studies", "pamsim.identificati
 MAX_SHORT_FUNCTION_LINES = 60
 #: The C sources of fmu/ held to the same 60 lines per function.
 SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",
-                    "pamloop.c"}
+                    "pamloop.c", "pismith.c"}
 
 
 def _modules():

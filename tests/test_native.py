@@ -59,7 +59,7 @@ def test_build_is_warning_free_and_cached(built_native):
     assert native.build_native() == built_native["path"]  # nothing to rebuild
 
 
-@pytest.mark.parametrize("controller", ("dfismc", "dsmc"))
+@pytest.mark.parametrize("controller", ("dfismc", "dsmc", "pi-smith"))
 @pytest.mark.parametrize("load_kg", (0.0, 2.5))
 def test_native_loop_equals_the_python_loop(built_native, controller, load_kg):
     for sid in ("sine-0.5hz", "gait-2.5s"):
@@ -68,9 +68,24 @@ def test_native_loop_equals_the_python_loop(built_native, controller, load_kg):
         assert nat.record.meta["engine"] == "native" and "engine" not in py.record.meta
         assert list(nat.record.columns) == list(py.record.columns)
         assert np.max(np.abs(nat.record["y_deg"] - py.record["y_deg"])) <= TOL_DEG
-        for name, col in py.record.columns.items():
-            assert np.allclose(nat.record[name], col, rtol=1e-9, atol=1e-9), name
+        for name, col in py.record.columns.items():  # PI-Smith has no surface: NaN
+            assert np.allclose(nat.record[name], col, rtol=1e-9, atol=1e-9, equal_nan=True), name
         assert nat.document["rmste_deg"] == pytest.approx(py.document["rmste_deg"], abs=1e-6)
+
+
+def test_every_law_reproduce_runs_has_a_native_path_equal_to_python(built_native):
+    """Each role of reproduce (both laws in every variant, with and without the
+    disturbance observer, the retuned gains, PI-Smith) goes native, within 1e-10 deg."""
+    from pamsim.laws import gains
+    from pamsim.studies.reproduce import ROLES
+
+    for gain_set, laws in ROLES.values():
+        for law, extra in laws.items():
+            py, nat = _pair(scenario="gait-2.5s", controller=law, load_kg=2.5, cycles=1,
+                            sensor_noise=False, gains={**gains(law, gain_set), **extra})
+            assert nat.record.meta["engine"] == "native", (law, extra)
+            assert np.max(np.abs(nat.record["y_deg"] - py.record["y_deg"])) <= 1e-10, (
+                gain_set, law, extra)
 
 
 def test_native_loop_equals_the_python_loop_with_noise_and_other_parameters(built_native):
@@ -104,7 +119,9 @@ def test_gains_and_variant_reach_the_c_core(built_native):
     assert abs(with_obs.rmste_deg - nat.rmste_deg) > 0.1
 
 
-def test_engines_choose_and_refuse(built_native, tmp_path, monkeypatch):
+def test_engines_choose_and_refuse(built_native, monkeypatch):
+    import warnings
+
     auto = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL, engine="auto")
     assert auto.record.meta["engine"] == "native"
     lin = track("sine-0.5hz", cycles=1, warmup_cycles=0, plant="linear", engine="auto")
@@ -114,17 +131,54 @@ def test_engines_choose_and_refuse(built_native, tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="callback"):
         track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native",
               on_step=lambda k, row: None)
-    monkeypatch.setenv("PAMSIM_CACHE_DIR", str(tmp_path / "empty"))
+    # no compiler: the Python loop, and one line that says why; PAMSIM_NATIVE=0: silent
+    for env, why, refused in ((("CC", "no-such-cc"),
+                               "the native loop cannot be built here ($CC is 'no-such-cc'",
+                               "not available here"),
+                              (("PAMSIM_NATIVE", "0"), None, "PAMSIM_NATIVE")):
+        monkeypatch.setenv(*env)
+        native.native_library.cache_clear()
+        native._SAID.clear()
+        try:
+            with warnings.catch_warnings(record=True) as said:
+                warnings.simplefilter("always")
+                assert native.native_library() is None
+                fallback = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
+                                 engine="auto")
+            assert "engine" not in fallback.record.meta
+            notes = [str(w.message) for w in said if issubclass(w.category, UserWarning)]
+            assert (notes == []) if why is None else (len(notes) == 1 and why in notes[0]), notes
+            with pytest.raises(ConfigError, match=refused):
+                track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native")
+        finally:
+            monkeypatch.undo()
+            native.native_library.cache_clear()
+
+
+def test_the_native_loop_is_built_on_first_use_said_once(tmp_path, monkeypatch):
+    """A fresh cache: the first run that can go native builds the library (one line),
+    the next finds it."""
+    import warnings
+
+    from conftest import have_cc
+
+    if not have_cc():
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("PAMSIM_CACHE_DIR", str(tmp_path))
     native.native_library.cache_clear()
     try:
-        assert native.native_library() is None
-        fallback = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
-                         engine="auto")
-        assert "engine" not in fallback.record.meta
-        with pytest.raises(ConfigError, match="pamsim fmu build --native"):
-            track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native")
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            first = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
+                          engine="auto")
+            native.native_library.cache_clear()
+            assert native.native_library() is not None
+        assert first.record.meta["engine"] == "native"
+        notes = [str(w.message) for w in said if issubclass(w.category, UserWarning)]
+        assert len(notes) == 1 and notes[0].startswith("built the native loop into "
+                                                       f"{tmp_path}"), notes
+        assert native._verified(native.native_path())
     finally:
-        monkeypatch.undo()
         native.native_library.cache_clear()
 
 

@@ -440,17 +440,19 @@ _TRAILER = ["#endif /* PAMFMU_MODEL_IMPLEMENTATION */", "", "#endif /* PAMFMU_CO
 
 def loop_config_header(table=None) -> str:
     """config.h of the native closed loop (fmu/pamloop.c): the controller variables of
-    every law, their mapping onto pamctl_params, and the laws by name (the loop picks one
-    at run time, so ``PAMFMU_LAW`` is only a placeholder that pamloop_run overrides)."""
+    every law (the FMUs' and the native loop's own), their mapping onto pamctl_params,
+    and the laws by name (the loop picks one at run time, so ``PAMFMU_LAW`` is only a
+    placeholder that pamloop_run overrides)."""
     table = table or variable_table()
     defines = {"PAMFMU_LAW": ("PAMCTL_LAW_DFISMC", "placeholder: pamloop_run sets the law"),
                **table.CONSTANTS}
-    out = config_preamble("pamloop", "{native loop}", list(table.VARIABLES),
-                          table.ENUMERATIONS, defines)
-    out += _c_functions(list(table.VARIABLES), outputs=False, trailer=False)
-    out += [f"#define PAMLOOP_N_LAWS {len(table.LAWS)}",
+    variables = [*table.VARIABLES, *table.NATIVE_VARIABLES]
+    laws = table.NATIVE_LAWS
+    out = config_preamble("pamloop", "{native loop}", variables, table.ENUMERATIONS, defines)
+    out += _c_functions(variables, outputs=False, trailer=False)
+    out += [f"#define PAMLOOP_N_LAWS {len(laws)}",
             "static const char *const PAMLOOP_LAW_NAMES[PAMLOOP_N_LAWS] = {"
-            + ", ".join(f'"{name}"' for name in table.LAWS) + "};",
-            "static const int PAMLOOP_LAWS[PAMLOOP_N_LAWS] = {" + ", ".join(table.LAWS.values())
+            + ", ".join(f'"{name}"' for name in laws) + "};",
+            "static const int PAMLOOP_LAWS[PAMLOOP_N_LAWS] = {" + ", ".join(laws.values())
             + "};", *_TRAILER]
     return "\n".join(out)

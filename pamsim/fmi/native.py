@@ -1,13 +1,15 @@
 """The native closed loop: the C controller core and the C rig around ``mj_step``, one
 call per run (fmu/pamloop.c through ctypes; no Python per control period).
 
-``pamsim fmu build --native`` (:func:`build_native`) compiles ``libpamloop.so`` into a
-cache folder, ``$PAMSIM_CACHE_DIR`` or ``$XDG_CACHE_HOME/pamsim`` (``~/.cache/pamsim``),
-under a key of its sources, the generated headers, MuJoCo's version and the compiler,
-so a changed source is never run by an old library. Once it is built,
+:func:`build_native` compiles ``libpamloop.so`` into a cache folder,
+``$PAMSIM_CACHE_DIR`` or ``$XDG_CACHE_HOME/pamsim`` (``~/.cache/pamsim``), under a key
+of its sources, the generated headers, MuJoCo's version and the compiler, so a changed
+source is never run by an old library. It is built on first use, when a C compiler is
+there (one line says so; ``pamsim fmu build --native`` builds it ahead), and then
 :func:`pamsim.track` with ``engine="auto"`` (what ``pamsim reproduce`` and ``pamsim
-sweep`` use) runs the built-in laws on the MuJoCo plant through it; the Python loop
-(:func:`pamsim.loop.run_loop`) stays the reference, and the two are tested equal.
+sweep`` use) runs the built-in laws on the MuJoCo plant through it; without a compiler
+one line says why and the Python loop (:func:`pamsim.loop.run_loop`) runs them. The
+Python loop stays the reference, and the two are tested equal.
 
 The loop runs on the Python plant's own ``MjModel``/``MjData`` (the same compiled
 model; libpamloop links the mujoco wheel's libmujoco, which the Python module has
@@ -56,12 +58,15 @@ from .rig_description import MAX_ELEMENTS, params_header, struct_layout
 from .slave import FMUError
 
 __all__ = ["build_native", "native_library", "native_path", "cache_dir", "supports",
-           "unsupported", "run_native", "say_fallback", "NativeFallback", "LIBRARY"]
+           "unsupported", "run_native", "say_fallback", "native_disabled", "NativeFallback",
+           "NativeBuilt", "LIBRARY", "ENV_NATIVE"]
 
 #: File name of the native loop.
 LIBRARY = "libpamloop.so"
-_SOURCES = ("pamctl.c", "pamrig.c", "pamloop.c")
-_HEADERS = ("pamctl.h", "pamrig.h", "pamloop.h")
+#: The environment variable that turns the native loop off (``0``, ``off``).
+ENV_NATIVE = "PAMSIM_NATIVE"
+_SOURCES = ("pamctl.c", "pismith.c", "pamrig.c", "pamloop.c")
+_HEADERS = ("pamctl.h", "pismith.h", "pamrig.h", "pamloop.h")
 #: Return codes of pamloop_run (fmu/pamrig.h, fmu/pamloop.h).
 _EINPUT, _EPHYSICS = 2, 4
 
@@ -84,6 +89,10 @@ def native_path() -> Path:
 
 class NativeFallback(UserWarning):
     """A run the native loop cannot take goes through the Python loop instead."""
+
+
+class NativeBuilt(UserWarning):
+    """The native loop was built into the cache on first use (said once)."""
 
 
 #: The reasons already said in this process (each is said once).
@@ -171,27 +180,44 @@ def _config_type(layout: tuple):
         ("sensor_noise", c_int), ("seed", ctypes.c_ulonglong)]})
 
 
+def native_disabled() -> bool:
+    """Whether ``$PAMSIM_NATIVE`` turns the native loop off (``0``, ``off``, ``no``)."""
+    return os.environ.get(ENV_NATIVE, "").strip().lower() in ("0", "off", "no", "false")
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 @cache
 def native_library():
-    """The built library, loaded, or None when it is not built for these sources. A
-    library that does not match its recorded digest is built again (or, when that
-    fails, left alone: the Python loop runs, said once)."""
+    """The library for these sources, loaded; built into the cache on first use when a C
+    compiler is there (said in one line), else None (the Python loop runs, said once
+    with the reason). A library that does not match its recorded digest is built again.
+    ``$PAMSIM_NATIVE=0`` keeps every run on the Python loop, building nothing."""
+    if native_disabled():
+        return None
     try:
         path = native_path()
-    except (FMUBuildError, ConfigError, OSError):  # no compiler, a $CC that is not found
-        return None
-    if not path.is_file():
+    except (FMUBuildError, ConfigError, OSError) as exc:  # no compiler, a $CC not found
+        say_fallback(f"the native loop cannot be built here ({_one_line(exc)})")
         return None
     if not _verified(path):
+        fresh = not path.is_file()
         try:
+            wall0 = time.perf_counter()
             build_native()
+        except (FMUBuildError, OSError, ConfigError) as exc:
+            say_fallback(f"the native loop could not be built into {path} ({_one_line(exc)})")
+            return None
+        if fresh:
+            warnings.warn(f"built the native loop into {path} in "
+                          f"{time.perf_counter() - wall0:.1f} s (once for these sources; "
+                          f"the built-in laws run in C)", NativeBuilt, stacklevel=2)
+        else:
             warnings.warn(f"the cached native loop {path} did not match its recorded digest "
                           f"(cut short or damaged); it was built again", NativeFallback,
                           stacklevel=2)
-        except (FMUBuildError, OSError, ConfigError) as exc:
-            say_fallback(f"the cached native loop {path} does not match its recorded "
-                         f"digest and could not be built again ({' '.join(str(exc).split())})")
-            return None
     try:
         lib = ctypes.CDLL(str(path))
     except OSError as exc:
@@ -212,7 +238,7 @@ def supports(controller: str, ctl, plant) -> bool:
     variant and predictor it knows, on the MuJoCo plant at the control rate, with
     parameters its C terms hold."""
     table = variable_table()
-    if controller not in table.LAWS or not isinstance(plant, Plant):
+    if controller not in table.NATIVE_LAWS or not isinstance(plant, Plant):
         return False
     if plant.python_rate != "control":
         return False
@@ -231,19 +257,32 @@ def unsupported(params) -> str | None:
     return None
 
 
+def _pismith_values(ctl) -> dict:
+    """PI-Smith's variables (fmu/pismith.h): its model, limits and resolved gains."""
+    m = ctl.model
+    return {"a1": m.a1, "a2": m.a2, "b1": m.b1, "b2": m.b2, "d": m.d, "ts": m.ts,
+            "u_min": ctl.u_min, "u_max": ctl.u_max, "kp": ctl.kp, "ti": ctl.ti_s,
+            "tt": ctl.tt_s, "feedforward": ctl.feedforward}
+
+
 def _controller_arrays(law: str, ctl, gains: dict, n_vr: int):
     table = variable_table()
+    variables = [*table.VARIABLES, *table.NATIVE_VARIABLES]
     real, ints = np.zeros(n_vr), np.zeros(n_vr, dtype=np.int64)
-    for v in table.VARIABLES:
+    for v in variables:
         if v["start"] is not None:
             (real if v["type"] == "real" else ints)[v["vr"]] = v["start"]
+    kinds = {v["name"]: v for v in variables}
+    if law not in table.LAWS:  # a law of the native loop only: no FMU to map onto
+        for name, value in _pismith_values(ctl).items():
+            (real if kinds[name]["type"] == "real" else ints)[kinds[name]["vr"]] = value
+        return real, ints
     settings = dict(gains)
     # what the Python law runs, not the table's default (the period comes from the
     # reference, given to the law by track)
     for key in ("variant", "predictor", "period_s", "disturbance_observer"):
         if hasattr(ctl, key):
             settings[key] = getattr(ctl, key)
-    kinds = {v["name"]: v for v in table.VARIABLES}
     for name, value in controller_values(law, ctl.model, settings).items():
         var = kinds[name]
         (real if var["type"] == "real" else ints)[var["vr"]] = value

@@ -33,6 +33,7 @@ import numpy as np
 from controllers import DEFAULT_VARIANT
 
 from .. import __version__
+from ..fmi.native import native_library
 from ..identification.report import plot_fits, table2_markdown
 from ..identification.runner import run_experiments
 from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
@@ -180,6 +181,7 @@ def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
 def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
     """Identification, then every run and the authority, on ``workers`` processes that
     end with the command (Ctrl-C, SIGTERM); a run whose worker dies is one line naming it."""
+    native_library()  # built (and said) once here, before the workers fork
     with WorkerPool(max(1, workers)) as pool:
         ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
         plan = specs(ident.chosen.fit.model)

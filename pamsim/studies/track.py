@@ -14,8 +14,9 @@ scores with a warm-up are not the paper's protocol.
 The plant is the MuJoCo rig (``plant="mujoco"``), the paper's model (``"linear"``) or
 the rig as an FMU (``"fmu:PATH"`` to PAMRig.fmu, with fmpy as the master; a controller
 FMU makes it a co-simulation of two FMUs). ``engine="auto"`` runs a built-in law on the
-MuJoCo rig through the native closed loop when it is built (pamsim.fmi.native), else
-through the Python loop; ``"python"`` (the default) always takes the Python loop.
+MuJoCo rig through the native closed loop (pamsim.fmi.native, built on first use when
+a C compiler is there), else through the Python loop; ``"python"`` (the default)
+always takes the Python loop.
 """
 
 from __future__ import annotations
@@ -33,7 +34,15 @@ from ..checks import check_run_length
 from ..errors import ConfigError
 from ..fmi.archive import check_archive, fmu_file
 from ..fmi.foreign import FMUMap
-from ..fmi.native import native_library, run_native, say_fallback, supports, unsupported
+from ..fmi.native import (
+    ENV_NATIVE,
+    native_disabled,
+    native_library,
+    run_native,
+    say_fallback,
+    supports,
+    unsupported,
+)
 from ..fmi.plant import FMU_PLANT_PREFIX, FMUPlant, FMUPlantIO
 from ..identification.runner import run_experiment
 from ..identification.signals import CHOSEN_EXPERIMENT, paper_experiments
@@ -90,8 +99,8 @@ class TrackSpec:
     (default its own); ``params`` the MuJoCo plant's :class:`~pamsim.plant.PlantParams`;
     ``sensor_noise`` the potentiometer's noise on or off; ``engine`` one of
     :data:`ENGINES`: the Python loop (the reference, the default), the native loop
-    of ``pamsim fmu build --native`` (an error if it is not built or cannot run this
-    spec), or ``"auto"``, native when it can (what reproduce and sweep use);
+    (built on first use; an error if it cannot be built or cannot run this spec), or
+    ``"auto"``, native when it can (what reproduce and sweep use);
     ``step_timeout_s``, when given, runs a ``python:`` or ``fmu:`` controller in a
     process of its own whose crash, exit or step longer than this [s] ends the run
     with an error naming it (:mod:`pamsim.isolation`; ``pamsim track`` does).
@@ -243,7 +252,8 @@ def _native(spec: TrackSpec, ctl, plant, on_step) -> bool:
     if spec.engine == "python":
         return False
     why = ("a per-period callback needs the Python loop" if on_step is not None else
-           "the native loop is not built: run pamsim fmu build --native"
+           f"${ENV_NATIVE} turns the native loop off" if native_disabled() else
+           "the native loop is not available here (no C compiler, or its build failed)"
            if native_library() is None else
            "the native loop runs the built-in laws the C core has on the MuJoCo plant"
            if not supports(spec.controller, ctl, plant) else "")

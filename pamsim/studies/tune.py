@@ -15,6 +15,7 @@ import itertools
 
 import numpy as np
 
+from ..fmi.native import native_library
 from ..progress import bar
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS
 from ..workers import WorkerPool
@@ -47,6 +48,7 @@ def search(workers: int = 2, progress: bool = True, params=None) -> dict:
     out = {"description": (__doc__.split("\n\n")[1]).replace("\n", " "), "search": {}}
     jobs = {c: [dict(zip(g, vals, strict=True)) for vals in itertools.product(*g.values())]
             for c, g in GRID.items()}
+    native_library()  # built (and said) once here, before the workers fork
     with WorkerPool(workers) as pool, \
             bar(sum(map(len, jobs.values())), "tune", enabled=progress, unit="point") as pbar:
         for controller, points in jobs.items():
