@@ -154,3 +154,25 @@ int pamloop_run(mjModel *m, mjData *d, const pamrig_config *rig, const double *c
     pamrig_free(&r);
     return rc;
 }
+
+int pamloop_open(mjModel *m, mjData *d, const pamrig_config *rig, const double *du,
+                 long n_steps, double theta0_deg, const double *noise, long n_noise, double *y,
+                 long *done, char *msg, size_t len)
+{
+    pamrig r;
+    double y_reset;
+    long k;
+    int rc;
+    memset(&r, 0, sizeof(r));
+    *done = 0;
+    rc = pamrig_init(&r, rig, m, d, calloc_fn, free_fn, msg, len);
+    if (rc == PAMRIG_OK) rc = pamrig_reset(&r, theta0_deg, &y_reset, msg, len);
+    if (rc == PAMRIG_OK && noise != NULL) pamrig_use_noise(&r, noise, (size_t)n_noise);
+    for (k = 0; rc == PAMRIG_OK && k < n_steps; k++) {
+        /* Plant.step: dP split by eq. 3 with the rig's P0 and range */
+        rc = pamrig_step_dp(&r, du[k], 0.0, &y[k], msg, len);
+        if (rc == PAMRIG_OK) *done = k + 1;
+    }
+    pamrig_free(&r);
+    return rc;
+}

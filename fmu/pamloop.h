@@ -2,7 +2,8 @@
  * pamloop: the native closed loop, one call per run. The C control-law core
  * (pamctl_step, its public API only) and the C rig (pamrig_step around mj_step) in the
  * order of pamsim.loop.run_loop: at period k read y_k, u_k = law(y_k, r_(k+preview)),
- * eq. 3, record row k (with the plant's state before the step), step the plant to k+1.
+ * eq. 3, record row k (with the plant's state before the step), step the plant to k+1;
+ * and the rig open loop on a given input sequence (pamloop_open).
  * No Python per control period; pamsim.fmi.native builds it into a cache folder and
  * calls it through ctypes on the Python plant's own mjModel and mjData.
  */
@@ -53,6 +54,16 @@ PAMLOOP_API int pamloop_run(mjModel *m, mjData *d, const pamrig_config *rig,
                             double p_max_mpa, double theta0_deg,
                             double y0, const double *noise, long n_noise, pamloop_record *rec,
                             long *done, char *msg, size_t msg_len);
+
+/* The rig open loop (identification, authority): from rest at theta0 [deg], n_steps
+ * periods of Plant.step(du[k]) (dP [MPa] split by eq. 3 with the rig's P0 and range);
+ * y[k] receives the measured angle after step k [deg]. noise: n_noise potentiometer
+ * noise samples [V] for those measurements, or NULL for the rig's own generator.
+ * *done receives the periods completed; on an error msg says why. */
+PAMLOOP_API int pamloop_open(mjModel *m, mjData *d, const pamrig_config *rig,
+                             const double *du, long n_steps, double theta0_deg,
+                             const double *noise, long n_noise, double *y, long *done,
+                             char *msg, size_t msg_len);
 
 /* sizeof(pamrig_config) and PAMRIG_N_STATE, for the caller's layout check. */
 PAMLOOP_API size_t pamloop_sizeof_config(void);

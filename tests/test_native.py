@@ -233,3 +233,22 @@ def test_a_damaged_cached_library_is_built_again_not_loaded(built_native, tmp_pa
     assert proc.returncode == 0, proc.stderr  # no bus error
     assert proc.stdout.strip() == "native" and "did not match its recorded digest" in proc.stderr
     assert path.read_bytes() == whole and native._verified(path)
+
+
+def test_the_open_loop_on_the_native_rig_equals_the_python_plant(built_native):
+    """Identification's experiments and the authority: the same angles, noise on."""
+    from pamsim.identification.runner import run_experiment
+    from pamsim.identification.signals import paper_experiments
+    from pamsim.plant import Plant, PlantFactory, authority
+
+    exp = next(e for e in paper_experiments() if e.name == "step-0.4mpa")
+    for load in (0.0, 2.5):
+        u = exp.signal(0.005)
+        plant = Plant(load_kg=load, seed=3)
+        y_py = [plant.reset(0.0)] + [plant.step(float(v)) for v in u[:-1]]
+        y_nat = native.open_loop(Plant(load_kg=load, seed=3), u)
+        assert np.ptp(y_py) > 5.0 and np.array_equal(y_nat, y_py)
+    assert run_experiment(PlantFactory("mujoco"), exp).engine == "native"
+    assert native.open_loop(PlantFactory("linear")(), u) is None  # not the MuJoCo rig
+    fast = authority(2.5, freqs_hz=(1.0,), cycles=2, open_loop=native.open_loop)
+    assert fast == authority(2.5, freqs_hz=(1.0,), cycles=2)

@@ -58,8 +58,8 @@ from .rig_description import MAX_ELEMENTS, params_header, struct_layout
 from .slave import FMUError
 
 __all__ = ["build_native", "native_library", "native_path", "cache_dir", "supports",
-           "unsupported", "run_native", "say_fallback", "native_disabled", "NativeFallback",
-           "NativeBuilt", "LIBRARY", "ENV_NATIVE"]
+           "unsupported", "run_native", "open_loop", "say_fallback", "native_disabled",
+           "NativeFallback", "NativeBuilt", "LIBRARY", "ENV_NATIVE"]
 
 #: File name of the native loop.
 LIBRARY = "libpamloop.so"
@@ -229,6 +229,10 @@ def native_library():
                                 c_double, c_double, c_double, c_double, POINTER(c_double), c_long,
                                 POINTER(_Record),
                                 POINTER(c_long), c_char_p, c_size_t]
+    lib.pamloop_open.restype = c_int
+    lib.pamloop_open.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double), c_long,
+                                 c_double, POINTER(c_double), c_long, POINTER(c_double),
+                                 POINTER(c_long), c_char_p, c_size_t]
     lib.pamloop_sizeof_config.restype = c_size_t
     return lib
 
@@ -368,3 +372,39 @@ def run_native(controller: str, ctl, gains: dict, plant: Plant, reference, n_ste
                                                                        f"{text}"))
         raise exc
     return RunRecord(columns, info)
+
+
+def open_loop(plant, u, theta0_deg: float = 0.0) -> np.ndarray | None:
+    """The plant's open-loop response to ``u`` [MPa] on the native rig: ``y[0] =
+    plant.reset(theta0_deg)`` and ``y[k + 1] = plant.step(u[k])`` for ``k < len(u) - 1``
+    [deg], as a Python loop over :meth:`~pamsim.plant.Plant.step` gives them (the noise
+    is the plant's own draw); None when the native rig cannot take this plant (not the
+    MuJoCo plant, physics-rate terms, parameters beyond its C terms, no library), so
+    that the caller steps the plant itself. PhysicsError or ConfigError as the plant's
+    step would raise them."""
+    if (not isinstance(plant, Plant) or plant.python_rate != "control"
+            or unsupported(plant.params) is not None):
+        return None
+    lib = native_library()
+    if lib is None:
+        return None
+    du = np.ascontiguousarray(u, dtype=float)
+    n = du.size - 1
+    y = np.empty(du.size)
+    y[0] = plant.reset(theta0_deg)
+    if n < 1:
+        return y
+    cfg = _config(lib, plant)
+    noise = plant.draw_noise_v(n) if plant.sensor_noise else None
+    done, msg = c_long(0), ctypes.create_string_buffer(600)
+    after = y[1:]  # a view: the measurements after each step
+    rc = lib.pamloop_open(plant.model._address, plant.data._address, ctypes.byref(cfg),
+                          _pointer(du), n, float(theta0_deg),
+                          None if noise is None else _pointer(noise),
+                          0 if noise is None else noise.size, _pointer(after),
+                          ctypes.byref(done), msg, len(msg))
+    if rc != 0:
+        text = msg.value.decode(errors="replace")
+        kind = {_EPHYSICS: PhysicsError, _EINPUT: ConfigError}.get(rc, FMUError)
+        raise kind(f"the native rig stopped after {done.value} of {n} periods: {text}")
+    return y

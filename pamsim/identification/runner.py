@@ -21,6 +21,7 @@ import numpy as np
 from controllers import MODEL_PARAMS, ParameterError
 
 from ..errors import ConfigError, DataError
+from ..fmi.native import open_loop
 from ..plant.factory import DEFAULT_SEED, PlantFactory
 from ..workers import WorkerPool
 from .data import load_csv, load_tdms
@@ -77,8 +78,10 @@ def run_experiment(plant_factory: Callable[[], Any], experiment: Experiment,
     """Run one experiment on a fresh plant from ``plant_factory()`` and fit it.
 
     The plant is reset to 0 deg; ``y[0]`` is the reading after the reset and
-    ``y[k+1] = plant.step(u[k])``, so ``u[-1]`` is never applied. A plant that says what
-    it applied (``u_applied``: the linear plant clips at the valves' range) has that
+    ``y[k+1] = plant.step(u[k])``, so ``u[-1]`` is never applied. The MuJoCo plant is
+    stepped on the native rig when it can be (:func:`pamsim.fmi.native.open_loop`: the
+    same record), any other plant through its ``step``. A plant that says what it
+    applied (``u_applied``: the linear plant clips at the valves' range) has that
     recorded as the input. Top level, so that a process pool can call it with a
     picklable factory.
     """
@@ -86,17 +89,20 @@ def run_experiment(plant_factory: Callable[[], Any], experiment: Experiment,
     plant = plant_factory()
     ts = float(plant.ts)
     u = experiment.signal(ts)
-    y = np.empty(u.size)
-    y[0] = plant.reset(0.0)
-    step = plant.step
-    for k in range(u.size - 1):
-        y[k + 1] = step(float(u[k]))
+    y = open_loop(plant, u)  # the native rig, when it can take this plant
+    engine = "python" if y is None else "native"
+    if y is None:
+        y = np.empty(u.size)
+        y[0] = plant.reset(0.0)
+        step = plant.step
+        for k in range(u.size - 1):
+            y[k + 1] = step(float(u[k]))
     if hasattr(plant, "u_applied"):  # what the valves gave, not what was asked
         u = np.clip(u, -plant.u_limit_mpa, plant.u_limit_mpa)
     ran = time.perf_counter()
     fit = fit_sopdt(u, y, ts, d_min=d_min, d_max=d_max)
     end = time.perf_counter()
-    return ExperimentResult(experiment.name, ts, u, y, fit, end - start, ran - start)
+    return ExperimentResult(experiment.name, ts, u, y, fit, end - start, ran - start, engine)
 
 
 def _call(args: tuple) -> ExperimentResult:

@@ -33,7 +33,7 @@ import numpy as np
 from controllers import DEFAULT_VARIANT
 
 from .. import __version__
-from ..fmi.native import native_library
+from ..fmi.native import native_library, open_loop
 from ..identification.report import plot_fits, table2_markdown
 from ..identification.runner import run_experiments
 from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
@@ -116,7 +116,15 @@ def _task(task: tuple) -> Any:
         return _run(arg)
     load, params = arg
     wall0 = time.perf_counter()
-    return authority(load, params=params), time.perf_counter() - wall0
+    native = []
+
+    def run(plant, u):  # the native rig, noting whether it took the plant
+        y = open_loop(plant, u)
+        native.append(y is not None)
+        return y
+
+    amps = authority(load, params=params, open_loop=run)
+    return amps, time.perf_counter() - wall0, "native" if all(native) else "python"
 
 
 def _task_name(task: tuple) -> str:
@@ -193,7 +201,7 @@ def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
             for task, out in zip(tasks, pool.map(_task, tasks, name=_task_name), strict=True):
                 if task[0] != "run":
                     auth[task[1][0]] = out[0]
-                    walls[task[1][0]] = out[1]
+                    walls[task[1][0]] = out[1:]
                     continue
                 role, spec = next(roles)
                 results.append((role, spec, *out))
@@ -211,9 +219,9 @@ def _runs(ident, results, auth_walls: dict) -> list[dict[str, Any]]:
         out.append({"kind": "tracking", "name": f"{role} {spec.scenario} {spec.load_kg:g} kg "
                                                 f"{spec.controller}",
                     "sim_s": ran["sim_s"], "wall_s": row["wall_s"], "engine": ran["engine"]})
-    for load, wall in auth_walls.items():
+    for load, (wall, engine) in auth_walls.items():
         out.append({"kind": "authority", "name": f"authority {load:g} kg",
-                    "sim_s": authority_sim_s(), "wall_s": wall, "engine": "python"})
+                    "sim_s": authority_sim_s(), "wall_s": wall, "engine": engine})
     return out
 
 
