@@ -205,11 +205,15 @@ class WorkerPool:
         return Child(_serve)
 
     def imap_unordered(self, fn: Callable, items: Sequence, *,
-                       timeout_s: float | Callable[[Any], float | None] | None = None
+                       timeout_s: float | Callable[[Any], float | None] | None = None,
+                       more: Callable[[int, Outcome], Iterable] | None = None
                        ) -> Iterator[tuple[int, Outcome]]:
         """``(index, Outcome)`` of ``fn(item)`` for every item, as tasks end.
 
         ``timeout_s`` (a number, or a function of the item) is a task's time limit [s].
+        ``more(index, outcome)``, if given, is called as each task ends, before it is
+        yielded; the items it returns are run too, with the next indices (tasks that
+        wait for the results of others: a pipeline that keeps every worker busy).
         ``fn`` and the items must pickle (module-level functions, plain data).
         """
         items = list(items)
@@ -229,7 +233,11 @@ class WorkerPool:
                         continue
                     busy[w] = (i, None if limit is None else time.monotonic() + limit)
                 if busy:
-                    yield from self._collect(busy, timeout_s, items)
+                    for i, out in self._collect(busy, timeout_s, items):
+                        for item in (more(i, out) if more is not None else ()):
+                            queue.append(len(items))
+                            items.append(item)
+                        yield i, out
         finally:  # abandoned (an exception, or the caller stopped iterating)
             stop_all(list(busy))
 

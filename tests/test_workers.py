@@ -56,6 +56,17 @@ def test_a_pool_survives_tasks_that_crash_exit_or_hang():
     assert not Path(got[6].value).parent.exists()
 
 
+def test_tasks_started_by_the_end_of_others_run_in_the_same_pool():
+    """A pipeline: each finished task may start more (reproduce's runs wait for the
+    identification, its figures for the runs)."""
+    def more(i, out):
+        return [out.value] if out.value < 40 else []
+
+    with WorkerPool(2) as pool:
+        got = {i: out.value for i, out in pool.imap_unordered(_task, [3, 5], more=more)}
+    assert sorted(got.values()) == [6, 10, 12, 20, 24, 40, 48]
+
+
 def test_a_folder_lock_is_held_once_names_its_holder_and_is_reentrant(tmp_path):
     folder = tmp_path / "new" / "out"
     with FolderLock(folder, "--out"), FolderLock(folder, "--out"):  # the same process

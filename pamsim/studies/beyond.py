@@ -24,7 +24,7 @@ from .figures import find, plot_traces
 from .track import LOADS_KG
 
 __all__ = ["FIGURES", "LEARNING_TARGETS", "MEMORYLESS", "beyond_rows", "learning_targets",
-           "markdown", "figures", "plot_curves"]
+           "markdown", "figures", "figure_jobs", "plot_curves"]
 
 #: Figure keys and file names: the learning curves (both loads) and the traces per load.
 FIGURES = {"figl": "figl_learning_curves.png", "figl0": "figl_traces_noload.png",
@@ -175,10 +175,12 @@ def plot_curves(rows: Sequence[Mapping[str, Any]], path, warmup_cycles: int = 0)
     save(fig, path)
 
 
-def figures(rows, cols, warm_s: Mapping[str, float], img: Path, warmup_cycles: int = 0) -> None:
+def figure_jobs(rows, cols, warm_s: Mapping[str, float], img: Path, warmup_cycles: int = 0
+                ) -> list[tuple]:
     """The learning curves and, per load, the tracking error of the learning laws (the
-    memoryless law in grey behind) and of PI-Smith."""
-    plot_curves(rows["beyond"], img / FIGURES["figl"], warmup_cycles)
+    memoryless law in grey behind) and of PI-Smith, as ``(function, arguments,
+    keywords)`` (to be drawn anywhere: in the worker pool of reproduce)."""
+    jobs = [(plot_curves, (rows["beyond"], img / FIGURES["figl"], warmup_cycles), {})]
     laws = ["dfismc", "dsmc", *BASELINE_NAMES]
     names = {"dfismc": "DFISMC learning", "dsmc": "DSMC learning"}
     for i, load in enumerate(LOADS_KG):
@@ -187,7 +189,16 @@ def figures(rows, cols, warm_s: Mapping[str, float], img: Path, warmup_cycles: i
         behind = {sid: {law: cols[MEMORYLESS[law]][load][sid][law] for law in MEMORYLESS}
                   for sid in SCENARIOS}
         label = "no load" if load == 0 else f"{load:g} kg load"
-        plot_traces(runs, list(SCENARIOS), img / FIGURES[f"figl{i}"],
-                    f"Beyond the paper, {label}: the learning laws (their memoryless law in "
-                    "grey) and PI-Smith", warm_s, laws, names, behind=behind)
+        jobs.append((plot_traces, (runs, list(SCENARIOS), img / FIGURES[f"figl{i}"],
+                                   f"Beyond the paper, {label}: the learning laws (their "
+                                   "memoryless law in grey) and PI-Smith", warm_s, laws,
+                                   names), {"behind": behind}))
+    return jobs
+
+
+def figures(rows, cols, warm_s: Mapping[str, float], img: Path, warmup_cycles: int = 0) -> None:
+    """The learning curves and, per load, the tracking error of the learning laws (the
+    memoryless law in grey behind) and of PI-Smith."""
+    for fn, args, kwargs in figure_jobs(rows, cols, warm_s, img, warmup_cycles):
+        fn(*args, **kwargs)
 

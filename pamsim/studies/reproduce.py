@@ -35,7 +35,8 @@ from controllers import DEFAULT_VARIANT
 from .. import __version__
 from ..fmi.native import native_library, open_loop
 from ..identification.report import plot_fits, table2_markdown
-from ..identification.runner import run_experiments
+from ..identification.runner import report_from_fits, run_experiment
+from ..identification.signals import CHOSEN_EXPERIMENT, paper_experiments
 from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
 from ..metrics import cycle_rmste, learning_summary
 from ..plant.authority import authority, authority_sim_s
@@ -44,7 +45,7 @@ from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
-from ..workers import WorkerPool
+from ..workers import WorkerLost, WorkerPool
 from . import beyond, variants
 from .figures import plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
@@ -109,12 +110,8 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
     return row, keep, ran
 
 
-def _task(task: tuple) -> Any:
-    """Worker: one run (:func:`_run`) or the authority of one load (with its wall time)."""
-    kind, arg = task
-    if kind == "run":
-        return _run(arg)
-    load, params = arg
+def _authority(load: float, params) -> tuple[dict, float, str]:
+    """Worker: the authority of one load, its wall time [s] and what stepped it."""
     wall0 = time.perf_counter()
     native = []
 
@@ -127,13 +124,31 @@ def _task(task: tuple) -> Any:
     return amps, time.perf_counter() - wall0, "native" if all(native) else "python"
 
 
+def _task(task: tuple) -> Any:
+    """Worker: one experiment (run and fit), one run (:func:`_run`), the authority of
+    one load, or one figure."""
+    kind, arg = task
+    if kind == "experiment":
+        return run_experiment(*arg)
+    if kind == "run":
+        return _run(arg)
+    if kind == "authority":
+        return _authority(*arg)
+    fn, args, kwargs = arg
+    return fn(*args, **kwargs)
+
+
 def _task_name(task: tuple) -> str:
     kind, arg = task
+    if kind == "experiment":
+        return f"the identification experiment {arg[1].name}"
     if kind == "run":
         spec = arg[0]
         return (f"the run {spec.scenario}, {spec.load_kg:g} kg, {spec.controller} "
                 f"({spec.gains_name})")
-    return f"the authority with {arg[0]:g} kg"
+    if kind == "authority":
+        return f"the authority with {arg[0]:g} kg"
+    return f"the figure {next(a for a in arg[1] if isinstance(a, Path)).name}"
 
 
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
@@ -164,8 +179,8 @@ def _collect(results) -> tuple[dict[str, list], dict]:
     return rows, cols
 
 
-def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
-    plot_fits(ident, img / FIGURES["fig2"])
+def _paper_figures(rows, cols, warm_s, img: Path) -> list[tuple]:
+    """Figures 4-9 (the paper's columns) as ``(function, arguments, keywords)``."""
     figure_sets = (("fig4", "fig5", "fig6"), ("fig7", "fig8", "fig9"))  # no load, load
     laws = list(PAPER_COLUMNS)
     names = {"dfismc": "DFISMC (delay)", "dsmc": "DSMC (delay, no observer)"}
@@ -173,41 +188,127 @@ def _figures(ident, rows, cols, warm_s, img: Path, warmup_cycles: int) -> None:
                rows["paper"], law, "paper_" if src == "paper" else "",
                {"alpha": 0.35 if src == "paper" else 1.0})
               for law in reversed(laws) for src in ("paper", "pamsim")]  # DSMC first
+    jobs = []
     for load, (fs, fg, fb) in zip(LOADS_KG, figure_sets, strict=True):
         label = "no load" if load == 0 else f"{load:g} kg load"
         for key, sids, what in ((fs, SINES, "Sines"), (fg, GAITS, "Knee gait pattern")):
-            plot_traces(cols["paper"][load], sids, img / FIGURES[key],
-                        f"{what}, {label}: the paper's columns", warm_s, laws, names)
-        plot_bars(groups, SCENARIOS, load, (("mte_deg", "MTE [deg]"),
-                                            ("rmste_deg", "RMSTE [deg]")),
-                  img / FIGURES[fb], f"MTE and RMSTE, {label}: the paper's laws, "
-                                     "the paper's numbers and pamsim's")
-    variants.figures(rows, cols, warm_s, img)
-    beyond.figures(rows, cols, warm_s, img, warmup_cycles)
+            jobs.append((plot_traces, (cols["paper"][load], sids, img / FIGURES[key],
+                                       f"{what}, {label}: the paper's columns", warm_s, laws,
+                                       names), {}))
+        jobs.append((plot_bars, (groups, SCENARIOS, load, (("mte_deg", "MTE [deg]"),
+                                                           ("rmste_deg", "RMSTE [deg]")),
+                                 img / FIGURES[fb], f"MTE and RMSTE, {label}: the paper's "
+                                                    "laws, the paper's numbers and pamsim's"),
+                         {}))
+    return jobs
 
 
-def _run_all(specs, params, workers: int, rerun_dir, progress: bool):
-    """Identification, then every run and the authority, on ``workers`` processes that
-    end with the command (Ctrl-C, SIGTERM); a run whose worker dies is one line naming it."""
+#: The figures by the roles whose runs they draw: each set is drawn, in the worker
+#: pool, as soon as those runs are in (Figure 2 as soon as the experiments are).
+_FIGURE_ROLES = (("paper", ("paper",)), ("variants", ("paper", "printed", "observer")),
+                 ("beyond", ("paper", "observer", "learning", "baseline")))
+
+
+def _figure_jobs(group: str, rows, cols, warm_s, img: Path, warmup_cycles: int) -> list:
+    if group == "paper":
+        return _paper_figures(rows, cols, warm_s, img)
+    if group == "variants":
+        return variants.figure_jobs(rows, cols, warm_s, img)
+    rows = {**rows, "beyond": beyond.beyond_rows(rows)}
+    return beyond.figure_jobs(rows, cols, warm_s, img, warmup_cycles)
+
+
+class _Pipeline:
+    """The tasks of a reproduce as their inputs come in (:meth:`more`, for
+    :meth:`~pamsim.workers.WorkerPool.imap_unordered`): the experiments (the
+    multisine first: its model starts the runs) and the authority, every run, and each
+    set of figures once its runs are in. ``tasks`` mirrors the pool's items."""
+
+    def __init__(self, specs_of, params, rerun_dir, img: Path, warm_s, warmup_cycles: int,
+                 pbar) -> None:
+        exps = sorted(paper_experiments(), key=lambda e: e.name != CHOSEN_EXPERIMENT)
+        factory = PlantFactory("mujoco", params=params)
+        self.tasks = ([("experiment", (factory, e)) for e in exps]
+                      + [("authority", (load, params)) for load in LOADS_KG])
+        self.specs_of, self.rerun = specs_of, str(rerun_dir) if rerun_dir else None
+        self.img, self.warm_s, self.warmup_cycles, self.pbar = img, warm_s, warmup_cycles, pbar
+        self.experiments: dict[str, Any] = {}
+        self.plan: list = []
+        self.index: dict[int, int] = {}
+        self.done: dict[int, tuple] = {}  # plan index -> the run's (row, keep, ran)
+        self.auth: dict[float, dict] = {}
+        self.walls: dict[float, tuple] = {}
+        self.drawn: set[str] = set()
+
+    def more(self, i: int, out) -> list:
+        """The tasks that the end of task ``i`` starts; its failure raised here."""
+        task = self.tasks[i]
+        if out.status == "raised":
+            raise out.error
+        if out.status != "done":
+            raise WorkerLost(f"{_task_name(task)}: its worker process {out.detail}")
+        kind, arg = task
+        new = (self._experiment(out.value) if kind == "experiment" else
+               self._ran(task, out.value) if kind == "run" else
+               self._authority(arg[0], out.value) if kind == "authority" else [])
+        self.tasks += new
+        return new
+
+    def _experiment(self, res) -> list:
+        self.experiments[res.name] = res
+        new = []
+        if res.name == CHOSEN_EXPERIMENT:  # the design model: the runs can start
+            self.plan = self.specs_of(res.fit.model)
+            self.index = {id(spec): k for k, (_, spec) in enumerate(self.plan)}
+            new += [("run", (spec, self.rerun)) for _, spec in self.plan]
+        if len(self.experiments) == len(paper_experiments()):
+            new.append(("figure", (plot_fits, (self.identification(), self.img / FIGURES["fig2"]),
+                                   {})))
+        return new
+
+    def identification(self):
+        """The Table 2 analogue, the experiments in their own order."""
+        return report_from_fits(self.experiments[e.name] for e in paper_experiments())
+
+    def _authority(self, load: float, value) -> list:
+        self.auth[load], self.walls[load] = value[0], value[1:]
+        return []
+
+    def _ran(self, task, value) -> list:
+        spec = task[1][0]
+        self.done[self.index[id(spec)]] = value
+        self.pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
+        self.pbar.update(1)
+        new = []
+        for group, roles in _FIGURE_ROLES:
+            if group not in self.drawn and all(self._complete(r) for r in roles):
+                self.drawn.add(group)
+                rows, cols = _collect(self.results(roles))
+                new += [("figure", job) for job in _figure_jobs(
+                    group, rows, cols, self.warm_s, self.img, self.warmup_cycles)]
+        return new
+
+    def _complete(self, role: str) -> bool:
+        return all(k in self.done for k, (r, _) in enumerate(self.plan) if r == role)
+
+    def results(self, roles=tuple(ROLES)) -> list:
+        """``(role, spec, row, keep, ran)`` of the finished runs of ``roles``, in plan order."""
+        return [(role, spec, *self.done[k]) for k, (role, spec) in enumerate(self.plan)
+                if role in roles and k in self.done]
+
+
+def _run_all(specs_of, params, workers: int, rerun_dir, progress: bool, img: Path,
+             warm_s, warmup_cycles: int) -> _Pipeline:
+    """Identification, every run, the authority and the figures, on ``workers``
+    processes that end with the command (Ctrl-C, SIGTERM); a task whose worker dies is
+    one line naming it."""
     native_library()  # built (and said) once here, before the workers fork
-    with WorkerPool(max(1, workers)) as pool:
-        ident = run_experiments(PlantFactory("mujoco", params=params), map_fn=pool.map)
-        plan = specs(ident.chosen.fit.model)
-        tasks = ([("run", (s, str(rerun_dir) if rerun_dir else None)) for _, s in plan]
-                 + [("authority", (load, params)) for load in LOADS_KG])
-        results, auth, walls = [], {}, {}
-        roles = iter(plan)
-        with bar(len(plan), "reproduce", enabled=progress) as pbar:
-            for task, out in zip(tasks, pool.map(_task, tasks, name=_task_name), strict=True):
-                if task[0] != "run":
-                    auth[task[1][0]] = out[0]
-                    walls[task[1][0]] = out[1:]
-                    continue
-                role, spec = next(roles)
-                results.append((role, spec, *out))
-                pbar.set_postfix_str(f"{spec.scenario} {spec.load_kg:g}kg {spec.controller}")
-                pbar.update(1)
-    return ident, results, auth, walls
+    n_runs = len(specs_of(None))
+    with WorkerPool(max(1, workers)) as pool, bar(n_runs, "reproduce", enabled=progress) as pbar:
+        pipe = _Pipeline(specs_of, params, rerun_dir, img, warm_s, warmup_cycles, pbar)
+        for _ in pool.imap_unordered(_task, list(pipe.tasks), more=pipe.more):
+            pass
+    return pipe
 
 
 def _runs(ident, results, auth_walls: dict) -> list[dict[str, Any]]:
@@ -252,13 +353,13 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     if rerun_dir is not None:
         Path(rerun_dir).mkdir(parents=True, exist_ok=True)
     tuned = load_tuned()
-    ident, results, auth, auth_walls = _run_all(
-        lambda m: _specs(m, cycles, warmup_cycles, params), params, workers, rerun_dir, progress)
-    runs = _runs(ident, results, auth_walls)
-    rows, cols = _collect(results)
-    rows["beyond"] = beyond.beyond_rows(rows)
     warm_s = {sid: warmup_cycles * scenario(sid).period_s for sid in SCENARIOS}
-    _figures(ident, rows, cols, warm_s, img, warmup_cycles)
+    pipe = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params), params, workers,
+                    rerun_dir, progress, img, warm_s, warmup_cycles)
+    ident, results, auth = pipe.identification(), pipe.results(), pipe.auth
+    runs = _runs(ident, results, pipe.walls)
+    rows, _ = _collect(results)
+    rows["beyond"] = beyond.beyond_rows(rows)
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}

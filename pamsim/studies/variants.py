@@ -19,7 +19,7 @@ from ..trajectories import SCENARIOS
 from .figures import decimated, find, plot_bars, time_label
 from .track import LOADS_KG
 
-__all__ = ["COLUMNS", "FIGURES", "markdown", "figures", "plot_errors"]
+__all__ = ["COLUMNS", "FIGURES", "markdown", "figures", "figure_jobs", "plot_errors"]
 
 #: The columns of the section's tables: label, role of the rows, law (the paper's
 #: numbers are the role None).
@@ -99,20 +99,32 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
     save(fig, path)
 
 
-def figures(rows, cols, warm_s: Mapping[str, float], img: Path) -> None:
-    """The section's figures, per load."""
+def figure_jobs(rows, cols, warm_s: Mapping[str, float], img: Path) -> list[tuple]:
+    """The section's figures, per load, as ``(function, arguments, keywords)`` (to be
+    drawn anywhere: in the worker pool of reproduce)."""
     groups = [(label, rows["paper"] if role is None else rows[role], law,
                "paper_" if role is None else "", _BAR_STYLE[role])
               for label, role, law in COLUMNS]
+    jobs = []
     for i, load in enumerate(LOADS_KG):
         label = "no load" if load == 0 else f"{load:g} kg load"
-        plot_errors(cols, load, img / FIGURES[f"figv{i}"],
-                    f"Tracking error per law and variant, {label} (each row on its own scale)",
-                    warm_s)
-        plot_bars(groups, SCENARIOS, load, (("rmste_deg", "RMSTE [deg]"),
-                                            ("chatter_mpa_s", "chattering [MPa/s]")),
-                  img / FIGURES[f"figb{i}"],
-                  f"RMSTE and chattering per law and variant, {label}", log=True)
+        errors = {role: {load: cols[role][load]} for role in {r for _, r, _ in _ERROR_ROWS}}
+        jobs.append((plot_errors, (errors, load, img / FIGURES[f"figv{i}"],
+                                   f"Tracking error per law and variant, {label} (each row "
+                                   f"on its own scale)", warm_s), {}))
+        jobs.append((plot_bars, (groups, SCENARIOS, load, (("rmste_deg", "RMSTE [deg]"),
+                                                           ("chatter_mpa_s",
+                                                            "chattering [MPa/s]")),
+                                 img / FIGURES[f"figb{i}"],
+                                 f"RMSTE and chattering per law and variant, {label}"),
+                     {"log": True}))
+    return jobs
+
+
+def figures(rows, cols, warm_s: Mapping[str, float], img: Path) -> None:
+    """The section's figures, per load."""
+    for fn, args, kwargs in figure_jobs(rows, cols, warm_s, img):
+        fn(*args, **kwargs)
 
 
 #: Bars of each role: the paper's numbers faint, the printed law hatched, the DSMC
