@@ -14,11 +14,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DPI", "GRID", "SHADE", "STYLE", "LABELS", "pyplot", "subplots", "save", "margins",
-           "figure_legend", "plain_log_axis"]
+__all__ = ["DPI", "PNG_COMPRESS_LEVEL", "GRID", "SHADE", "STYLE", "LABELS", "pyplot",
+           "subplots", "save", "margins", "figure_legend", "plain_log_axis", "placed"]
 
 #: Resolution of every figure [dots per inch].
 DPI = 100
+#: zlib level of every PNG: lossless like matplotlib's default (6), written in about a
+#: third of the time for files about a tenth larger.
+PNG_COMPRESS_LEVEL = 1
 #: The grid of every panel.
 GRID = {"alpha": 0.3}
 #: Colour of a shaded span (a warm-up, left out of the scores).
@@ -51,14 +54,34 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **
 
 def save(fig, path) -> Path:
     """Write ``fig`` to ``path`` at :data:`DPI` (its folder made if needed), close it and
-    return the path. The figure is closed even when writing fails."""
+    return the path. The figure is closed even when writing fails.
+
+    Before it is drawn, what matplotlib would place by measuring every tick label is
+    placed without measuring where the result is the same (:func:`placed`), and the PNG
+    is written at :data:`PNG_COMPRESS_LEVEL`: the same pixels, in less time."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=DPI)
+        placed(fig)
+        fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     finally:
         pyplot().close(fig)
     return path
+
+
+def placed(fig) -> None:
+    """Fix what needs no measuring: an empty axis label (nothing to place below the tick
+    labels), and a title over an axes with no ticks, tick labels or axis label above
+    it (matplotlib would measure them all to find it at the top of the axes)."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if not axis.label.get_text():
+                axis.set_label_coords(0.5, 0.5)  # invisible: an empty text
+        title = ax.get_title()
+        top = (ax.xaxis.get_ticks_position() not in ("bottom", "none")
+               or ax.xaxis.get_label_position() == "top" or ax.child_axes)
+        if title and not top:
+            ax.set_title(title, fontsize=ax.title.get_fontsize(), y=1.0)
 
 
 def margins(fig, left: float = 0.8, right: float = 0.15, bottom: float = 0.55,

@@ -52,3 +52,36 @@ def test_every_other_figure_is_saved_through_plotting():
     found = {str(p.relative_to(ROOT)) for p in (ROOT / "pamsim").rglob("*.py")
              if "savefig(" in p.read_text() and p.name != "plotting.py"}
     assert found == SAVED_ON_THEIR_OWN
+
+
+def test_traces_are_drawn_from_their_envelope_fewer_points_than_pixels():
+    import numpy as np
+
+    from pamsim.studies.figures import MAX_POINTS, decimated, envelope
+
+    rng = np.random.default_rng(0)
+    t = np.arange(10_000) * 0.005
+    y = np.sin(t) + 0.1 * rng.standard_normal(t.size)
+    te, ye = envelope(t, y)
+    assert ye.size <= MAX_POINTS and np.all(np.diff(te) > 0)  # in time order
+    assert (ye.min(), ye.max(), te[0], te[-1]) == (y.min(), y.max(), t[0], t[-1])
+    for k in range(0, t.size, 1000):  # every stretch keeps its own extremes
+        inside = (te >= t[k]) & (te < t[min(k + 999, t.size - 1)])
+        assert y[k:k + 999].max() >= ye[inside].max()
+    light = decimated({"t_s": t, "ref_deg": np.sin(t), "y_deg": y})
+    assert light["err_deg"].max() == (np.sin(t) - y).max()
+    assert decimated(light) is light
+    short = envelope(t[:50], y[:50])
+    assert np.array_equal(short[1], y[:50])  # already few points: as it is
+
+
+def test_a_saved_figure_needs_no_measuring_for_what_is_not_there(tmp_path):
+    """Empty axis labels and titles under nothing are placed without measuring the
+    tick labels; labelled ones keep matplotlib's placement."""
+    fig, axes = plotting.subplots(1, 2, figsize=(4.0, 2.0))
+    axes[0, 0].set_title("a title", fontsize=9)
+    axes[0, 1].set_xlabel("time [s]")
+    plotting.placed(fig)
+    assert axes[0, 0].title.get_fontsize() == 9 and axes[0, 0].get_title() == "a title"
+    assert not axes[0, 0].xaxis._autolabelpos and axes[0, 1].xaxis._autolabelpos
+    plotting.save(fig, tmp_path / "f.png")

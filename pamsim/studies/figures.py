@@ -17,7 +17,7 @@ from ..plotting import GRID, LABELS, SHADE, STYLE, figure_legend, margins, plain
 from ..plotting import subplots as _subplots
 
 __all__ = ["plot_runs", "plot_traces", "plot_bars", "time_label", "find", "decimated",
-           "MAX_POINTS"]
+           "envelope", "MAX_POINTS", "TRACE_BINS"]
 
 
 def find(rows: Sequence[Mapping[str, Any]], sid: str, controller: str,
@@ -36,20 +36,46 @@ def time_label(warmup_s: float) -> str:
     return "time from the start of the run [s] (scored from t = 0)"
 
 
-#: Most points drawn per trace: a panel is a few hundred pixels wide, and a long dashed
-#: trace of every sample costs seconds to render.
-MAX_POINTS = 2500
+#: Columns of pixels a trace is reduced to: each keeps its lowest and highest sample
+#: (in time order), so a trace has at most twice as many points as a panel (about 300
+#: pixels wide) has pixels and draws the same envelope as every sample would.
+TRACE_BINS = 400
+#: Most points drawn per trace (:data:`TRACE_BINS` twice, and both ends).
+MAX_POINTS = 2 * TRACE_BINS + 2
+
+
+def envelope(t, v, bins: int = TRACE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, v)`` reduced to the lowest and highest sample of each of ``bins`` runs of
+    consecutive samples, with the first and the last, in time order."""
+    t, v = np.asarray(t), np.asarray(v)
+    n = v.size
+    width = -(-n // bins)
+    if width <= 2:
+        return t, v
+    rows = -(-n // width)
+    padded = np.concatenate([v, np.full(rows * width - n, v[-1])]).reshape(rows, width)
+    start = np.arange(rows) * width
+    keep = np.concatenate([start + padded.argmin(axis=1), start + padded.argmax(axis=1),
+                           [0, n - 1]])
+    keep = np.unique(keep[keep < n])
+    return t[keep], v[keep]
 
 
 def decimated(rec) -> Mapping[str, np.ndarray]:
-    """A run's ``t_s``, ``ref_deg`` and ``y_deg`` with at most :data:`MAX_POINTS` samples."""
-    return _cols(rec)
-
-
-def _cols(rec) -> Mapping[str, np.ndarray]:
+    """A run's light columns for the figures: ``t_s``, ``ref_deg`` and ``y_deg`` at the
+    samples of the envelope of ``y_deg``, and ``err_t_s``, ``err_deg`` the envelope of
+    the tracking error (:func:`envelope`); light columns are returned as they are."""
     c = rec.columns if hasattr(rec, "columns") else rec
-    step = max(1, -(-len(c["t_s"]) // MAX_POINTS))
-    return {k: c[k][::step] for k in ("t_s", "ref_deg", "y_deg")} if step > 1 else c
+    if "err_deg" in c:
+        return c
+    t, y, ref = (np.asarray(c[k]) for k in ("t_s", "y_deg", "ref_deg"))
+    keep, _ = envelope(np.arange(y.size), y)
+    err_t, err = envelope(t, ref - y)
+    return {"t_s": t[keep], "ref_deg": ref[keep], "y_deg": y[keep], "err_t_s": err_t,
+            "err_deg": err}
+
+
+_cols = decimated
 
 
 def _shade(ax, warmup_s: float) -> None:
@@ -81,9 +107,9 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
             axes[0, j].plot(c["t_s"], c["y_deg"], label=names.get(law, law), **style)
             if behind is not None and law in behind.get(sid, {}):
                 b = _cols(behind[sid][law])
-                axes[i, j].plot(b["t_s"], b["ref_deg"] - b["y_deg"], zorder=1,
+                axes[i, j].plot(b["err_t_s"], b["err_deg"], zorder=1,
                                 label="the same law, memoryless", **STYLE["memoryless"])
-            axes[i, j].plot(c["t_s"], c["ref_deg"] - c["y_deg"], label=names.get(law, law),
+            axes[i, j].plot(c["err_t_s"], c["err_deg"], label=names.get(law, law),
                             zorder=2, **{**style, "ls": "-", "lw": 0.9})
         for ax in axes[:, j]:
             _shade(ax, warmup_s[sid])
@@ -108,7 +134,7 @@ def plot_runs(runs: Mapping[str, Any], path, title: str = "", warmup: int | None
     """One scenario (``pamsim track --plot``): angle and reference above, one row of
     tracking error per run below."""
     first = next(iter(runs.values()))
-    c = _cols(first)
+    c = first.columns if hasattr(first, "columns") else first  # every sample: its ts
     if warmup is None:
         warmup = int(getattr(first, "meta", {}).get("warmup_steps", 0))
     ts = float(c["t_s"][1] - c["t_s"][0]) if len(c["t_s"]) > 1 else 0.0

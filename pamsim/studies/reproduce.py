@@ -47,7 +47,7 @@ from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from ..workers import WorkerLost, WorkerPool
 from . import beyond, variants
-from .figures import plot_bars, plot_traces
+from .figures import decimated, plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
@@ -105,7 +105,7 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
     row = {**res.document, **_law_keys(spec.controller, spec.gains), "gains": spec.gains_name,
            "warmup_cycles": spec.warmup_cycles, **learning_summary(per),
            "rmste_cycles_deg": per}
-    keep = {k: c[k].astype(np.float32) for k in ("t_s", "ref_deg", "y_deg", "u_mpa")}
+    keep = {k: v.astype(np.float32) for k, v in decimated(c).items()}  # what figures draw
     ran = {"sim_s": len(rec) * rec.ts, "engine": rec.meta.get("engine", "python")}
     return row, keep, ran
 

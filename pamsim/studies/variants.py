@@ -83,7 +83,7 @@ def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
             c = decimated(cols[role][load][sid][law])
             ax = axes[i, j]
             style = {**STYLE[law], "ls": "-", "lw": 0.8}
-            ax.plot(c["t_s"], c["ref_deg"] - c["y_deg"], **style)
+            ax.plot(c["err_t_s"], c["err_deg"], **style)
             if warm_s[sid] > 0:
                 ax.axvspan(0.0, warm_s[sid], color=SHADE, lw=0)
             ax.grid(**GRID)
