@@ -53,6 +53,24 @@ def test_load_slows_the_loop(model):
     assert loaded.rmste_deg > free.rmste_deg
 
 
+@pytest.mark.parametrize("engine", ("python", "auto"))
+def test_a_reused_plant_runs_as_a_new_one(model, engine):
+    """Workers keep their plants (track(..., plants=)): a run on a plant an earlier run
+    left behind equals the run on a new plant, noise and all."""
+    first = TrackSpec("sine-1.0hz", "dsmc", 2.5, cycles=1, model=model, engine=engine,
+                      gains={"variant": "delay"})
+    second = TrackSpec("sine-1.0hz", "dfismc", 2.5, cycles=1, model=model, engine=engine)
+    plants: dict = {}
+    a = track(first, plants=plants)
+    b = track(second, plants=plants)
+    assert b.plant is a.plant and len(plants) == 1
+    fresh = track(second)
+    for name, col in fresh.record.columns.items():
+        assert np.array_equal(b.record[name], col), name
+    track(TrackSpec("sine-1.0hz", "dfismc", 0.0, cycles=1, model=model), plants=plants)
+    assert len(plants) == 2  # another load: another plant
+
+
 def test_track_json_contract(capsys):
     rc = main(["track", "--scenario", "sine-1.0hz", "--controller", "dsmc", "--cycles", "1",
                "--json"])

@@ -20,14 +20,10 @@ from __future__ import annotations
 
 import importlib
 import importlib.resources
-import json
 import math
 import os
 import platform
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -36,10 +32,9 @@ import numpy
 
 from controllers import DFISMC, DSMC, PAPER_MODEL
 
-from .reproduce import DEFAULT_WORKERS
 from .track import TrackSpec, design_model, track
 
-__all__ = ["controller_step_us", "closed_loop", "reproduce_wall_s", "run",
+__all__ = ["controller_step_us", "closed_loop", "run",
            "performance_markdown", "TARGETS", "JSON_KEYS"]
 
 #: The speed targets the project set itself: a Python step well inside the 5 ms
@@ -50,11 +45,11 @@ __all__ = ["controller_step_us", "closed_loop", "reproduce_wall_s", "run",
 TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us": 15.0,
            "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 3.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
-           "native_loop_vs_mujoco": 1.3, "reproduce_vs_floor": 1.5}
+           "native_loop_vs_mujoco": 1.3, "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
              "closed_loop_vs_mujoco", "native_loop_rtf", "native_loop_vs_mujoco",
-             "reproduce_wall_s", "reproduce_vs_floor")
+             "reproduce_wall_s", "reproduce_vs_floor", "sweep_vs_floor")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -118,42 +113,6 @@ def closed_loop(repeats: int = 3, cycles: int = 10, params=None) -> dict[str, fl
             "periods": n_periods}
 
 
-def reproduce_run(workers: int | None = None) -> dict[str, Any]:
-    """A whole ``pamsim reproduce`` in a fresh process (``workers`` None: its default):
-    the command's wall time from start to exit [s] and its ``--json`` document."""
-    extra = [] if workers is None else ["--workers", str(workers)]
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "pamsim", "reproduce", "--out", tmp,
-                               *extra, "--json"], check=True, stdout=subprocess.PIPE)
-        wall = time.perf_counter() - t0
-    return {"wall_s": wall, "document": json.loads(proc.stdout)}
-
-
-def reproduce_wall_s(workers: int) -> float:
-    """Wall time of a whole ``pamsim reproduce`` in a fresh process [s]."""
-    return reproduce_run(workers)["wall_s"]
-
-
-def floor_s(sim_s: float, native_rtf: float, workers: int) -> float:
-    """The floor of a job that simulates ``sim_s`` [s]: that time at the native loop's
-    real-time factor, shared by ``workers`` processes [s]."""
-    return sim_s / native_rtf / workers
-
-
-def reproduce_vs_floor(native_rtf: float) -> dict[str, Any]:
-    """``pamsim reproduce`` (default workers) against its floor: every run's simulated
-    time (identification and authority included) at ``native_rtf``, over the workers."""
-    run = reproduce_run()
-    doc = run["document"]
-    floor = floor_s(doc["sim_s"], native_rtf, DEFAULT_WORKERS)
-    engines = [r["engine"] for r in doc["runs"]]
-    return {"reproduce_vs_floor": run["wall_s"] / floor, "wall_s": run["wall_s"],
-            "own_wall_s": doc["wall_s"], "floor_s": floor, "sim_s": doc["sim_s"],
-            "workers": DEFAULT_WORKERS, "runs": len(engines),
-            "python_runs": engines.count("python")}
-
-
 def _benchmark(name: str, **kwargs) -> dict[str, Any]:
     """``measure()`` of ``benchmarks/<name>.py`` (installed as ``pamsim.benchmarks``)."""
     return importlib.import_module(f"pamsim.benchmarks.{name}").measure(**kwargs)
@@ -185,10 +144,12 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
     native = _benchmark("bench_native", params=params)
     recording = _benchmark("bench_recording")
     plant = _benchmark("bench_plant")
-    rep, vs_floor = {}, None
-    if not skip_reproduce:
-        vs_floor = reproduce_vs_floor(native["native_loop_rtf"])
-        rep = {"1": reproduce_wall_s(1), str(vs_floor["workers"]): vs_floor["wall_s"]}
+    floors = _benchmark("bench_floor", native_rtf=native["native_loop_rtf"],
+                        reproduce_too=not skip_reproduce)
+    rep, vs_floor = {}, floors.get("reproduce")
+    if vs_floor is not None:
+        one = importlib.import_module("pamsim.benchmarks.bench_floor").reproduce_run(1)
+        rep = {"1": one["wall_s"], str(vs_floor["workers"]): vs_floor["wall_s"]}
     doc = {"controller_step_us": steps, "fmu_core_step_us": fmu["fmu_core_step_us"],
            "fmu_dostep_us": fmu["fmu_dostep_us"],
            "closed_loop_rtf": loop["closed_loop_rtf"],
@@ -196,9 +157,10 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
            "native_loop_rtf": native["native_loop_rtf"],
            "native_loop_vs_mujoco": native["native_loop_vs_mujoco"],
            "reproduce_wall_s": rep,
-           "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"]}
+           "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"],
+           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"]}
     return {**doc, "details": {"closed_loop": loop, "native_loop": native,
-                               "reproduce": vs_floor,
+                               "reproduce": vs_floor, "sweep": floors["sweep"],
                                "recording": recording, "plant": plant,
                                **{k: v for k, v in fmu.items() if k not in doc}},
             "machine": machine()}

@@ -56,6 +56,8 @@ __all__ = ["reproduce", "FIGURES", "ROLES", "PAPER_COLUMNS", "JSON_KEYS",
 
 #: Worker processes of a reproduce by default.
 DEFAULT_WORKERS = 2
+#: The plants of a worker's last runs, reused by its next ones on the same plant.
+_PLANTS: dict = {}
 #: Keys of the ``pamsim reproduce --json`` document (a contract).
 JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs")
 
@@ -93,7 +95,7 @@ def _run(args: tuple[TrackSpec, str | None]) -> tuple[dict, dict, dict]:
     """Worker: one run; returns its row, light columns for the figures and what it
     simulated (``sim_s`` with any warm-up [s], ``engine``)."""
     spec, rerun_dir = args
-    res = track(spec)
+    res = track(spec, plants=_PLANTS)
     rec = res.record
     if rerun_dir is not None:
         path = recording_path(rerun_dir, spec.scenario, spec.load_kg,

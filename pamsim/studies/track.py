@@ -61,7 +61,7 @@ from ..plant.capacity import check_load
 from ..plant.factory import DEFAULT_SEED, PLANT_KINDS, PlantFactory, make_plant
 from ..trajectories import DEFAULT_CYCLES, scenario
 
-__all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model",
+__all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model", "reused_plant",
            "TRACK_KEYS", "LOADS_KG", "DEFAULT_WARMUP_CYCLES", "ENGINES"]
 
 #: Loads of the two experiment sets [kg] (Section 4.1: no load and m = 2.5 kg).
@@ -160,7 +160,8 @@ class TrackResult:
         return float(self.document["rmste_deg"])
 
 
-def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
+def track(spec: TrackSpec | str, *, on_step=None, plants: dict | None = None,
+          **fields) -> TrackResult:
     """Run one scenario.
 
     Parameters
@@ -169,6 +170,11 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
         The run, or a scenario id with the other :class:`TrackSpec` fields as keywords.
     on_step : callable, optional
         ``on_step(k, row)`` after every control period (see :func:`pamsim.loop.run_loop`).
+    plants : dict, optional
+        A cache of MuJoCo plants to reuse (:func:`reused_plant`): a worker that runs many
+        points keeps one, so that a run on the plant of an earlier one does not build
+        it again. The result's ``plant`` is then that shared plant, valid until the
+        next run.
 
     Examples
     --------
@@ -182,7 +188,8 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     elif fields:
         spec = replace(spec, **fields)
     spec.check()
-    plant = _make_plant(spec)  # first: an FMU that is not the rig is refused at once
+    # first: an FMU that is not the rig is refused at once
+    plant = reused_plant(spec, plants) if plants is not None else _make_plant(spec)
     traj = scenario(spec.scenario)
     try:
         ctl = _make_controller(spec, traj)
@@ -245,6 +252,27 @@ def _make_plant(spec: TrackSpec):
     if spec.plant == "mujoco":
         extra["sensor_noise"] = spec.sensor_noise
     return make_plant(spec.plant, spec.load_kg, spec.params, spec.seed, **extra)
+
+
+#: Plants a cache of :func:`reused_plant` keeps (the most recent ones).
+PLANT_CACHE_SIZE = 4
+
+
+def reused_plant(spec: TrackSpec, plants: dict):
+    """The MuJoCo plant of ``spec`` from ``plants`` (its load, parameters, seed, noise
+    and P0), built and kept there if it is not; any other plant is built. A plant's
+    ``reset``, which every run starts with, brings back everything a run changes (its
+    data, the model's switched valve and tangent terms, the noise's seed), so a run on
+    a kept plant is the run on a new one (tested); building one compiles the MJCF,
+    about a sixth of a short native run."""
+    if spec.plant != "mujoco":
+        return _make_plant(spec)
+    key = (spec.load_kg, spec.params, spec.seed, spec.sensor_noise, spec.p0_mpa)
+    plant = plants.pop(key, None) or _make_plant(spec)
+    plants[key] = plant  # the most recent last
+    while len(plants) > PLANT_CACHE_SIZE:
+        plants.pop(next(iter(plants)))
+    return plant
 
 
 def _native(spec: TrackSpec, ctl, plant, on_step) -> bool:

@@ -43,6 +43,8 @@ FAILED_STATUSES = ("error", "crashed", "timed_out")
 RESUMED_STATUSES = ("crashed",)
 #: How long building one user controller before the first point may take [s].
 BUILD_TIMEOUT_S = 60.0
+#: The plants of this process's last points, reused by the next ones on the same plant.
+_PLANTS: dict = {}
 
 
 def _plant_params(values: Mapping[str, float], base_fields: Mapping[str, Any] | None = None):
@@ -111,7 +113,7 @@ def run_point(point: Point) -> dict[str, Any]:
                          seed=point.seed, gains=dict(point.gains), gains_name="sweep",
                          model=model, p0_mpa=point.plant_params.get("p0_mpa"),
                          fmu_map=fmu_map, engine="auto")
-        res = track(spec)
+        res = track(spec, plants=_PLANTS)
         doc, rec = res.document, res.record
         w = int(rec.meta["warmup_steps"])
         u = rec["u_mpa"][w:]
