@@ -16,9 +16,10 @@ __all__ = ["Law", "StepInfo", "DEFAULT_LIMITS_MPA"]
 DEFAULT_LIMITS_MPA = (-0.7, 0.7)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class StepInfo:
-    """Internals of the last :meth:`step`, for logging."""
+    """Internals of the last :meth:`step`, for logging (a new one every step; slots and
+    no frozen setters: a law makes one per control period)."""
 
     e_k: float  #: error the surface is built on [deg]
     S_k: float  #: sliding surface [deg]

@@ -176,7 +176,13 @@ class PeriodicObserver(DelayObserver):
             return 0.0
         x = self._phase(j) / self.width - 0.5
         i = math.floor(x)
-        w0, w1, w2, w3 = bspline_weights(x - i)
+        # bspline_weights(x - i), written out: four reads a step
+        t = x - i
+        s = 1.0 - t
+        t2 = t * t
+        t3 = t2 * t
+        w0, w1, w2, w3 = (s * s * s / 6.0, (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+                          (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0, t3 / 6.0)
         c, mem = self.cells, self._mem
         return (w0 * mem[(i - 1) % c] + w1 * mem[i % c] + w2 * mem[(i + 1) % c]
                 + w3 * mem[(i + 2) % c])

@@ -169,6 +169,7 @@ def _check_run(controller, io, n_steps: int, warmup_steps: int, p0_mpa, p_max_mp
         p0_mpa = getattr(io, "p0_mpa", P0_MPA)
     if p_max_mpa is None:
         p_max_mpa = getattr(io, "p_max_mpa", P_MAX_MPA)
+    split(0.0, p0_mpa, p_max_mpa)  # P0 and the range checked once, not every period
     write_u = getattr(io, "write_differential", None)
     if write_u is not None and (p0_mpa, p_max_mpa) != (io.p0_mpa, io.p_max_mpa):
         raise ConfigError(f"this actuator splits eq. 3 itself with P0 = {io.p0_mpa!r} MPa and "
@@ -206,54 +207,106 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
     preview = int(controller.preview)
     check_run_length(n_steps + preview, ts, f"{n_steps} periods and a preview of {preview}")
     ref = reference.samples(ts, n_steps, preview)
-    cols = {name: np.zeros(n_steps) for name in CORE_COLUMNS}
-    extra_cols: dict[str, np.ndarray] = {}
-    extra_fn = getattr(io, "extra", None) if record_extra else None
-    wall0 = time.perf_counter()
-    t_col, ref_col, y_col, u_col = cols["t_s"], cols["ref_deg"], cols["y_deg"], cols["u_mpa"]
-    pa_col, pp_col = cols["p_a_cmd_mpa"], cols["p_p_cmd_mpa"]
-    e_col, s_col, ph_col = cols["e_k_deg"], cols["s_k_deg"], cols["p_hat_deg"]
-    read, write, step = io.read, io.write, controller.step
     run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
                 "reference": reference.name, **(meta or {})}
-    k = 0
+    rows: list[tuple] = []
+    extras: list[dict] = []
+    extra_fn = getattr(io, "extra", None) if record_extra else None
+    wall0 = time.perf_counter()
+    at = [0]  # the period an exception ended the run in
     try:
-        for k in range(n_steps):
-            y = read()
-            u = step(y, ref[k + preview])
-            try:
-                p_a, p_p = split(u, p0_mpa, p_max_mpa)
-            except ConfigError:  # u is not a finite number: say whose and when
-                raise NonFiniteOutput(controller, k, ts, y, ref[k + preview], u) from None
-            info = getattr(controller, "last", None)
-            t_col[k] = k * ts
-            ref_col[k] = ref[k]
-            y_col[k] = y
-            u_col[k] = u
-            pa_col[k] = p_a
-            pp_col[k] = p_p
-            if info is not None:
-                e_col[k], s_col[k], ph_col[k] = info.e_k, info.S_k, info.p_hat_k
-            else:
-                e_col[k] = s_col[k] = ph_col[k] = math.nan
-            if extra_fn is not None:  # the plant's state at k, before the pressures act
-                _record_extra(extra_cols, extra_fn(), k, n_steps)
-            if write_u is None:
-                write(p_a, p_p)
-            else:
-                write_u(u)
-            if on_step is not None:
-                on_step(k, {name: float(cols[name][k]) for name in CORE_COLUMNS})
+        _periods(controller, io, ref, n_steps, (p0_mpa, p_max_mpa, write_u), rows, extras,
+                 extra_fn, on_step, at)
     except BaseException as exc:  # the periods before it are kept, marked partial
         info = {"ts": ts, "preview": preview, "n_steps": n_steps, **run_meta}
-        whole = RunRecord(_merged(cols, extra_cols), info)
-        attach_partial(exc, whole.head(k, _describe(exc)))
+        whole = RunRecord(_columns(rows[:at[0]], extras[:at[0]], ref, n_steps, ts), info)
+        attach_partial(exc, whole.head(at[0], _describe(exc)))
         raise
     finally:
         io.close()
     info = {"ts": ts, "preview": preview, "n_steps": n_steps, "sim_s": n_steps * ts,
             "wall_s": time.perf_counter() - wall0, **run_meta}
-    return RunRecord(_merged(cols, extra_cols), info)
+    return RunRecord(_columns(rows, extras, ref, n_steps, ts), info)
+
+
+#: The per-period columns of a row, in the order :func:`_periods` records them.
+_ROW = ("y_deg", "u_mpa", "p_a_cmd_mpa", "p_p_cmd_mpa", "e_k_deg", "s_k_deg", "p_hat_deg")
+
+
+def _periods(controller, io, ref, n_steps: int, eq3, rows: list, extras: list, extra_fn,
+             on_step, at: list) -> None:
+    """The loop itself: one row per period appended to ``rows`` (the plant's state
+    before its step to ``extras``); rows are tuples, made into columns once at the end
+    (cheaper than writing ten arrays every period). ``at[0]`` is the period an exception
+    ended the loop in: the periods before it are the finished ones."""
+    p0, p_max, write_u = eq3
+    ts, preview, nan = io.ts, int(controller.preview), math.nan
+    read, write, step = io.read, io.write, controller.step
+    append, keep = rows.append, extras.append
+    ref_list = ref.tolist()
+    k = 0
+    try:
+        for k in range(n_steps):
+            y = read()
+            u = step(y, ref_list[k + preview])
+            if type(u) is float and u - u == 0.0:  # a finite float: eq. 3 as pressure.split
+                p_a = min(max(p0 - u, 0.0), p_max)
+                p_p = min(max(p0 + u, 0.0), p_max)
+            else:
+                try:
+                    p_a, p_p = split(u, p0, p_max)
+                except ConfigError:  # u is not a finite number: say whose and when
+                    raise NonFiniteOutput(controller, k, ts, y, ref_list[k + preview],
+                                          u) from None
+                u = float(u)  # a numpy scalar or a 0-d array: recorded as its value
+            info = getattr(controller, "last", None)
+            if info is not None:
+                append((y, u, p_a, p_p, info.e_k, info.S_k, info.p_hat_k))
+            else:
+                append((y, u, p_a, p_p, nan, nan, nan))
+            if extra_fn is not None:  # the plant's state at k, before the pressures act
+                keep(extra_fn())
+            if write_u is None:
+                write(p_a, p_p)
+            else:
+                write_u(u)
+            if on_step is not None:
+                on_step(k, _row(k, ts, ref_list[k], rows[-1]))
+    except BaseException:
+        at[0] = k
+        raise
+
+
+def _row(k: int, ts: float, ref: float, row: tuple) -> dict[str, float]:
+    """Period ``k`` as ``on_step`` gets it: the core columns as floats."""
+    return {"t_s": k * ts, "ref_deg": float(ref),
+            **{name: float(np.float64(v)) for name, v in zip(_ROW, row, strict=True)}}
+
+
+def _columns(rows: list, extras: list, ref, n_steps: int, ts: float) -> dict:
+    """The record's columns from the rows of the periods run (zeros after them, as a
+    run that stopped leaves them), then the actuator's extra ones."""
+    cols = {"t_s": np.arange(n_steps) * ts, "ref_deg": np.array(ref[:n_steps], dtype=float)}
+    table = np.zeros((n_steps, len(_ROW)))
+    if rows:
+        table[:len(rows)] = rows
+    cols.update({name: table[:, i].copy() for i, name in enumerate(_ROW)})
+    return _merged(cols, _extra_columns(extras, n_steps))
+
+
+def _extra_columns(extras: list, n_steps: int) -> dict[str, np.ndarray]:
+    """The actuator's extra columns (NaN where a period did not give a value)."""
+    if not extras:
+        return {}
+    keys = tuple(extras[0])
+    if all(tuple(values) == keys for values in extras):  # the plant's: the same every period
+        table = np.full((n_steps, len(keys)), math.nan)
+        table[:len(extras)] = [tuple(values.values()) for values in extras]
+        return {key: table[:, i].copy() for i, key in enumerate(keys)}
+    extra_cols: dict[str, np.ndarray] = {}
+    for k, values in enumerate(extras):
+        _record_extra(extra_cols, values, k, n_steps)
+    return extra_cols
 
 
 def _record_extra(extra_cols: dict, values: dict, k: int, n_steps: int) -> None:

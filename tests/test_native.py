@@ -190,7 +190,8 @@ def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native,
     assert {s.engine for _, s in reproduce._specs(PAPER_MODEL, 1, 0, None)} == {"auto"}
     seen = []
     real_track = runner.track
-    monkeypatch.setattr(runner, "track", lambda spec: seen.append(real_track(spec)) or seen[-1])
+    monkeypatch.setattr(runner, "track",
+                        lambda spec, **kw: seen.append(real_track(spec, **kw)) or seen[-1])
     point = Point(index=0, sample=0, scenario="sine-0.5hz", controller="dsmc", plant="mujoco",
                   cycles=1, warmup_cycles=0, seed=0, gains={"lam": 0.2, "k_sw": 0.01},
                   model=dataclasses.asdict(PAPER_MODEL))
