@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from ..workers import WorkerLost, WorkerPool
-from . import beyond, variants
+from . import beyond, validate, variants
 from .figures import decimated, plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
@@ -126,14 +127,25 @@ def _authority(load: float, params) -> tuple[dict, float, str]:
     return amps, time.perf_counter() - wall0, "native" if all(native) else "python"
 
 
+def _cell(args: tuple[int, TrackSpec]) -> tuple[float, dict]:
+    """Worker: one validation cell that no run of the report's made; its RMSTE [deg] and
+    what it simulated."""
+    res = track(args[1], plants=_PLANTS)
+    rec = res.record
+    return res.rmste_deg, {"sim_s": len(rec) * rec.ts, "wall_s": res.document["wall_s"],
+                           "engine": rec.meta.get("engine", "python")}
+
+
 def _task(task: tuple) -> Any:
-    """Worker: one experiment (run and fit), one run (:func:`_run`), the authority of
-    one load, or one figure."""
+    """Worker: one experiment (run and fit), one run (:func:`_run`), one validation cell,
+    the authority of one load, or one figure."""
     kind, arg = task
     if kind == "experiment":
         return run_experiment(*arg)
     if kind == "run":
         return _run(arg)
+    if kind == "cell":
+        return _cell(arg)
     if kind == "authority":
         return _authority(*arg)
     fn, args, kwargs = arg
@@ -150,6 +162,10 @@ def _task_name(task: tuple) -> str:
                 f"({spec.gains_name})")
     if kind == "authority":
         return f"the authority with {arg[0]:g} kg"
+    if kind == "cell":
+        cell = validate.CELLS[arg[0]]
+        return (f"the validation cell {cell.scenario}, {cell.load_kg:g} kg, "
+                f"{cell.controller}")
     return f"the figure {next(a for a in arg[1] if isinstance(a, Path)).name}"
 
 
@@ -224,7 +240,9 @@ class _Pipeline:
     """The tasks of a reproduce as their inputs come in (:meth:`more`, for
     :meth:`~pamsim.workers.WorkerPool.imap_unordered`): the experiments (the
     multisine first: its model starts the runs) and the authority, every run, and each
-    set of figures once its runs are in. ``tasks`` mirrors the pool's items."""
+    set of figures once its runs are in, the validation's cells (those the report's runs
+    do not make already) and its figure once they are in. ``tasks`` mirrors the pool's
+    items."""
 
     def __init__(self, specs_of, params, rerun_dir, img: Path, warm_s, warmup_cycles: int,
                  pbar) -> None:
@@ -233,6 +251,7 @@ class _Pipeline:
         self.tasks = ([("experiment", (factory, e)) for e in exps]
                       + [("authority", (load, params)) for load in LOADS_KG])
         self.specs_of, self.rerun = specs_of, str(rerun_dir) if rerun_dir else None
+        self.params = params
         self.img, self.warm_s, self.warmup_cycles, self.pbar = img, warm_s, warmup_cycles, pbar
         self.experiments: dict[str, Any] = {}
         self.plan: list = []
@@ -241,6 +260,10 @@ class _Pipeline:
         self.auth: dict[float, dict] = {}
         self.walls: dict[float, tuple] = {}
         self.drawn: set[str] = set()
+        self.val_model = None
+        self.cells: dict[int, int | None] = {}  # validation cell -> the plan run it reuses
+        self.cell_out: dict[int, tuple] = {}  # validation cell -> its own (rmste, ran)
+        self.val_doc: dict | None = None
 
     def more(self, i: int, out) -> list:
         """The tasks that the end of task ``i`` starts; its failure raised here."""
@@ -252,7 +275,8 @@ class _Pipeline:
         kind, arg = task
         new = (self._experiment(out.value) if kind == "experiment" else
                self._ran(task, out.value) if kind == "run" else
-               self._authority(arg[0], out.value) if kind == "authority" else [])
+               self._authority(arg[0], out.value) if kind == "authority" else
+               self._cell_done(arg[0], out.value) if kind == "cell" else [])
         self.tasks += new
         return new
 
@@ -263,6 +287,7 @@ class _Pipeline:
             self.plan = self.specs_of(res.fit.model)
             self.index = {id(spec): k for k, (_, spec) in enumerate(self.plan)}
             new += [("run", (spec, self.rerun)) for _, spec in self.plan]
+            new += self._cells(res.fit.model)
         if len(self.experiments) == len(paper_experiments()):
             new.append(("figure", (plot_fits, (self.identification(), self.img / FIGURES["fig2"]),
                                    {})))
@@ -288,7 +313,43 @@ class _Pipeline:
                 rows, cols = _collect(self.results(roles))
                 new += [("figure", job) for job in _figure_jobs(
                     group, rows, cols, self.warm_s, self.img, self.warmup_cycles)]
+        return new + self._validation()
+
+    def _cells(self, model) -> list:
+        """The validation's cells on the design ``model``: a report run with the same
+        spec gives its RMSTE, the others are tasks of their own."""
+        self.val_model, new = model, []
+        for i, cell in enumerate(validate.CELLS):
+            spec = validate.cell_spec(cell, self.params, model)
+            self.cells[i] = next((k for k, (_, s) in enumerate(self.plan)
+                                  if replace(spec, gains_name=s.gains_name) == s), None)
+            if self.cells[i] is None:
+                new.append(("cell", (i, spec)))
         return new
+
+    def _cell_done(self, i: int, value) -> list:
+        self.cell_out[i] = value
+        return self._validation()
+
+    def _validation(self) -> list:
+        """The validation's figure, once every cell is in."""
+        rmste = {i: self.cell_out[i][0] if k is None else self.done[k][0]["rmste_deg"]
+                 for i, k in self.cells.items() if (k is None and i in self.cell_out)
+                 or (k is not None and k in self.done)}
+        if self.val_doc is not None or not self.cells or len(rmste) < len(self.cells):
+            return []
+        self.val_doc = validate.document([validate.cell_row(c, rmste[i]) for i, c in
+                                          enumerate(validate.CELLS)], self.val_model)
+        return [("figure", (validate.plot, (self.val_doc, self.img / validate.FIGURE), {}))]
+
+    def validation_runs(self) -> list[dict[str, Any]]:
+        """The validation's own runs (not the report's), as :func:`_runs` lists them."""
+        out = []
+        for i, (_, ran) in sorted(self.cell_out.items()):
+            cell = validate.CELLS[i]
+            out.append({"kind": "validation", "name": f"validation {cell.scenario} "
+                        f"{cell.load_kg:g} kg {cell.controller}", **ran})
+        return out
 
     def _complete(self, role: str) -> bool:
         return all(k in self.done for k, (r, _) in enumerate(self.plan) if r == role)
@@ -359,7 +420,7 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     pipe = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params), params, workers,
                     rerun_dir, progress, img, warm_s, warmup_cycles)
     ident, results, auth = pipe.identification(), pipe.results(), pipe.auth
-    runs = _runs(ident, results, pipe.walls)
+    runs = _runs(ident, results, pipe.walls) + pipe.validation_runs()
     rows, _ = _collect(results)
     rows["beyond"] = beyond.beyond_rows(rows)
     wall = time.perf_counter() - wall0
@@ -368,7 +429,9 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     figures = {k: f"img/{v}" for k, v in FIGURES.items()}
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
-    (out_dir / "results.md").write_text(md)
+    val_doc = pipe.val_doc
+    val_md = validate.section(val_doc)
+    (out_dir / "results.md").write_text(md.rstrip("\n") + "\n\n" + val_md)
     sim_s = float(sum(r["sim_s"] for r in runs))
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
            "beyond_rows": rows["beyond"], "wall_s": wall, "sim_s": sim_s, "runs": runs}
@@ -376,6 +439,6 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     full = {**{k: v for k, v in doc.items() if k != "runs"},
             "variant_rows": rows["printed"] + rows["observer"],
             "retuned_rows": rows["retuned"],
-            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}}
+            "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}, "validation": val_doc}
     (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
     return doc
