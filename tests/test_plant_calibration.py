@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from pamsim.errors import ConfigError, DataError
+from pamsim.fmi.native import native_library, open_loop
 from pamsim.identification.estimator import fit_sopdt
 from pamsim.identification.signals import paper_experiments, sine_input
 from pamsim.plant import Plant, PlantParams
@@ -39,10 +40,12 @@ def _perturbed() -> PlantParams:
 
 def _record(params: PlantParams, name: str, u: np.ndarray, seed: int = 7) -> Record:
     plant = Plant(params=params, seed=seed)  # sensor noise on
-    y = np.empty(u.size)
-    y[0] = plant.reset()
-    for k in range(u.size - 1):
-        y[k + 1] = plant.step(float(u[k]))
+    y = open_loop(plant, u)  # the native rig, equal to the loop below (test_native)
+    if y is None:
+        y = np.empty(u.size)
+        y[0] = plant.reset()
+        for k in range(u.size - 1):
+            y[k + 1] = plant.step(float(u[k]))
     return Record(name, plant.ts, y, u=u)
 
 
@@ -59,9 +62,10 @@ def _records(params: PlantParams) -> list[Record]:
 
 @pytest.mark.slow
 def test_records_of_a_perturbed_plant_are_fitted_back():
+    native_library()  # records and evaluations on the native rig where it is built (here)
     true = _perturbed()
     records = _records(true)
-    result = fit_records(records, PlantParams(), workers=2)
+    result = fit_records(records, PlantParams(), workers=2, open_loop=open_loop)
     for name in (*PERTURBATION, "transport_delay_s"):
         got, want = getattr(result.params, name), getattr(true, name)
         got, want = (got[0], want[0]) if isinstance(got, tuple) else (got, want)
@@ -70,7 +74,7 @@ def test_records_of_a_perturbed_plant_are_fitted_back():
     for r in records:
         assert result.rms_deg[r.name] < 0.05  # the sensor's noise, about 0.034 deg rms
         rec = fit_sopdt(r.u, r.y, r.ts).model
-        sim = fit_sopdt(r.u, simulate(result.params, r), r.ts).model
+        sim = fit_sopdt(r.u, simulate(result.params, r, open_loop), r.ts).model
         assert abs(sim.d - rec.d) <= 1, r.name
         assert sim.dc_gain == pytest.approx(rec.dc_gain, rel=0.03), r.name
         assert sim.wn == pytest.approx(rec.wn, rel=0.05), r.name

@@ -10,6 +10,7 @@ from pathlib import Path
 from ..checks import check_workers, finite_float, input_file, output_file
 from ..docblocks import replace_block
 from ..errors import ConfigError
+from ..fmi.native import native_library, open_loop
 from ..identification.estimator import fit_sopdt
 from ..plant.calibration import (
     CAL_START,
@@ -80,8 +81,10 @@ def _fit_data(args, base: PlantParams | None) -> int:
     check_records(records, ts=records[0].ts)
     print(f"pamsim plant fit: {len(records)} record(s), {sum(r.n for r in records)} samples",
           file=sys.stderr)
+    native_library()  # built (and said) once here, before the fit's workers fork
     result = fit_records(records, base, workers=args.workers or DEFAULT_WORKERS,
-                         progress=lambda msg: print(f"pamsim plant fit: {msg}", file=sys.stderr))
+                         progress=lambda msg: print(f"pamsim plant fit: {msg}", file=sys.stderr),
+                         open_loop=open_loop)
     written = save_params(result.params, args.out,
                           keys=[*(f[0] for f in FITTED), "transport_delay_s"],
                           header=f"written by pamsim plant fit --data "
@@ -89,7 +92,7 @@ def _fit_data(args, base: PlantParams | None) -> int:
     rows = []
     for r in records:
         recorded = (_model_figures(r.u, r.y, r.ts) if r.u is not None else None)
-        plant = (_model_figures(r.u, simulate(result.params, r), r.ts)
+        plant = (_model_figures(r.u, simulate(result.params, r, open_loop), r.ts)
                  if r.u is not None else None)
         rows.append({"record": r.name, "rms_deg": result.rms_deg[r.name],
                      "recorded_model": recorded, "plant_model": plant})

@@ -151,12 +151,20 @@ def check_records(records: Sequence[Record], ts: float = PAPER_TS) -> None:
                             f"least {MIN_ANGLE_SPAN_DEG:g} deg are needed to fit the plant")
 
 
-def simulate(params: PlantParams, record: Record) -> np.ndarray:
+def simulate(params: PlantParams, record: Record, open_loop: Callable | None = None
+             ) -> np.ndarray:
     """The noise-free angle [deg] of the plant driven by the record's input from rest,
-    relative to the rest angle (``y[0] = 0``)."""
+    relative to the rest angle (``y[0] = 0``).
+
+    ``open_loop(plant, u)``, if given (:func:`pamsim.fmi.native.open_loop`), steps a
+    record of differential pressures on the native rig (the same angles); where it
+    returns None, or the record has two pressures, the plant is stepped here."""
     kwargs = {} if record.p0_mpa is None else {"p0_mpa": record.p0_mpa}
     plant = Plant(load_kg=record.load_kg, sensor_noise=False, params=params, ts=record.ts,
                   **kwargs)
+    y = None if open_loop is None or record.u is None else open_loop(plant, record.u)
+    if y is not None:
+        return y
     out = np.empty(record.n)
     out[0] = plant.reset(0.0)
     if record.u is not None:
@@ -170,7 +178,8 @@ def simulate(params: PlantParams, record: Record) -> np.ndarray:
     return out
 
 
-def _residual_of(params: PlantParams, records: Sequence[Record]) -> np.ndarray:
+def _residual_of(params: PlantParams, records: Sequence[Record],
+                 open_loop: Callable | None = None) -> np.ndarray:
     """Simulated minus recorded angle, each record weighted by 1/sqrt(its length).
 
     A transport delay between two physics steps is simulated at both and the outputs
@@ -186,7 +195,8 @@ def _residual_of(params: PlantParams, records: Sequence[Record]) -> np.ndarray:
         sim = np.zeros(r.n)
         for k, w in weights:
             try:
-                sim += w * simulate(dataclasses.replace(params, transport_delay_s=k * dt), r)
+                sim += w * simulate(dataclasses.replace(params, transport_delay_s=k * dt), r,
+                                    open_loop)
             except (ValueError, RuntimeError):  # a plant the physics cannot run
                 sim += w * 1e3
         parts.append((sim - (r.y - r.rest_deg)) / math.sqrt(r.n))
@@ -217,12 +227,12 @@ def _from_x(base: PlantParams, x: np.ndarray) -> PlantParams:
 
 
 def _job(args) -> np.ndarray:
-    base, x, records = args
+    base, x, records, open_loop = args
     try:
         params = _from_x(base, x)
     except (ArithmeticError, ValueError):  # a step of the search out of any plant's range
         return np.concatenate([np.full(r.n, 1e3 / math.sqrt(r.n)) for r in records])
-    return _residual_of(params, records)
+    return _residual_of(params, records, open_loop)
 
 
 @dataclass(frozen=True)
@@ -235,12 +245,14 @@ class FitResult:
 
 
 def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
-                workers: int = 1, progress: Callable[[str], None] | None = None) -> FitResult:
+                workers: int = 1, progress: Callable[[str], None] | None = None,
+                open_loop: Callable | None = None) -> FitResult:
     """Fit :data:`~pamsim.plant.calibration.FITTED` and the transport delay to records.
 
     ``base`` gives the starting values and every parameter not fitted. All are fitted
     together, the delay through the interpolation of :func:`_residual_of`; the delay is
-    then rounded to whole physics steps and the others polished at it.
+    then rounded to whole physics steps and the others polished at it. ``open_loop``
+    steps the evaluations on the native rig where it can (:func:`simulate`).
     """
     from scipy.optimize import least_squares  # heavy: kept off the import path of pamsim
 
@@ -265,12 +277,13 @@ def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
             return np.concatenate([xf, x_all[free:]])
 
         def fun(xf):
-            return resid_many([(p0, full(xf), records)])[0]
+            return resid_many([(p0, full(xf), records, open_loop)])[0]
 
         def jac(xf):
             h = _DIFF_STEP * np.maximum(1.0, np.abs(xf))
-            jobs = [(p0, full(xf + h[i] * np.eye(free)[i]), records) for i in range(free)]
-            cols = resid_many([(p0, full(xf), records)] + jobs)
+            jobs = [(p0, full(xf + h[i] * np.eye(free)[i]), records, open_loop)
+                    for i in range(free)]
+            cols = resid_many([(p0, full(xf), records, open_loop)] + jobs)
             return np.column_stack([(c - cols[0]) / h[i] for i, c in enumerate(cols[1:])])
 
         res = least_squares(fun, x_all[:free], jac=jac, method="trf", x_scale="jac",
@@ -288,6 +301,6 @@ def fit_records(records: Sequence[Record], base: PlantParams | None = None, *,
             pool.close()
     rms = {}
     for r in records:
-        e = simulate(p, r) - (r.y - r.rest_deg)
+        e = simulate(p, r, open_loop) - (r.y - r.rest_deg)
         rms[r.name] = float(np.sqrt(np.mean(e * e)))
     return FitResult(p, rms, count[0])
