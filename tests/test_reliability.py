@@ -168,8 +168,13 @@ def test_signals_while_loading_and_while_running_end_in_one_line(tmp_path):
         return proc
 
     def line_of(proc, module):  # read stderr until ``module`` has been imported
-        return wait_for(lambda: proc.stderr.readline().split("|")[-1].strip() == module, 60,
-                        module)
+        def imported():  # every line there is (one per poll waited 20 ms for each)
+            for line in iter(proc.stderr.readline, ""):
+                if line.split("|")[-1].strip() == module:
+                    return True
+            return False  # the process ended without importing it
+
+        return wait_for(imported, 60, module)
 
     # Ctrl-C while the command line loads (numpy imported, the rest on its way)
     early = started(["track", *FAST], importtime=True)
