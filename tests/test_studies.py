@@ -138,8 +138,9 @@ def test_reproduce_json_contract(tmp_path, capsys):
     assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs"}
     assert set(doc["identification"]) == {"experiments", "mean", "sd", "chosen"}
     # every run it made, with its simulated time: 9 experiments, 120 runs, 2 authorities
+    # (and the validation's 24 cells of ten cycles: no 2-cycle run can stand for one)
     assert [sum(r["kind"] == k for r in doc["runs"]) for k in
-            ("identification", "tracking", "authority")] == [9, 120, 2]
+            ("identification", "tracking", "authority", "validation")] == [9, 120, 2, 24]
     assert doc["sim_s"] == pytest.approx(sum(r["sim_s"] for r in doc["runs"]))
     assert all(r["sim_s"] > 0 and r["engine"] in ("native", "python") for r in doc["runs"])
     # the paper's columns: DFISMC delay with its observer, DSMC delay without one

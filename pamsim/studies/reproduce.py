@@ -404,10 +404,12 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     each with the memoryless law beside it. Every row carries ``variant``,
     ``disturbance_observer``, ``cycles``, ``warmup_cycles``, ``rmste_first_cycle_deg``,
     ``rmste_last5_deg`` and the per-cycle ``rmste_cycles_deg``. ``runs`` lists every
-    run made (identification, tracking, authority) with its ``sim_s``, ``wall_s`` and
-    ``engine``; ``sim_s`` is their sum and ``wall_s`` the whole command's [s].
-    results.json adds ``variant_rows`` (the printed law, DSMC with its observer) and
-    the retuned runs, and leaves out ``runs`` (machine-dependent).
+    run made (identification, tracking, authority, and the validation's cells that no
+    tracking run made already) with its ``sim_s``, ``wall_s`` and ``engine``;
+    ``sim_s`` is their sum and ``wall_s`` the whole command's [s]. results.json adds
+    ``variant_rows`` (the printed law, DSMC with its observer), the retuned runs and the
+    validation (:mod:`pamsim.studies.validate`), and leaves out ``runs``
+    (machine-dependent).
     """
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
