@@ -59,7 +59,7 @@ def test_build_is_warning_free_and_cached(built_native):
     assert native.build_native() == built_native["path"]  # nothing to rebuild
 
 
-@pytest.mark.parametrize("controller", ("dfismc", "dsmc"))
+@pytest.mark.parametrize("controller", ("dfismc", "dsmc", "pi-smith"))
 @pytest.mark.parametrize("load_kg", (0.0, 2.5))
 def test_native_loop_equals_the_python_loop(built_native, controller, load_kg):
     for sid in ("sine-0.5hz", "gait-2.5s"):
@@ -68,9 +68,24 @@ def test_native_loop_equals_the_python_loop(built_native, controller, load_kg):
         assert nat.record.meta["engine"] == "native" and "engine" not in py.record.meta
         assert list(nat.record.columns) == list(py.record.columns)
         assert np.max(np.abs(nat.record["y_deg"] - py.record["y_deg"])) <= TOL_DEG
-        for name, col in py.record.columns.items():
-            assert np.allclose(nat.record[name], col, rtol=1e-9, atol=1e-9), name
+        for name, col in py.record.columns.items():  # PI-Smith has no surface: NaN
+            assert np.allclose(nat.record[name], col, rtol=1e-9, atol=1e-9, equal_nan=True), name
         assert nat.document["rmste_deg"] == pytest.approx(py.document["rmste_deg"], abs=1e-6)
+
+
+def test_every_law_reproduce_runs_has_a_native_path_equal_to_python(built_native):
+    """Each role of reproduce (both laws in every variant, with and without the
+    disturbance observer, the retuned gains, PI-Smith) goes native, within 1e-10 deg."""
+    from pamsim.laws import gains
+    from pamsim.studies.reproduce import ROLES
+
+    for gain_set, laws in ROLES.values():
+        for law, extra in laws.items():
+            py, nat = _pair(scenario="gait-2.5s", controller=law, load_kg=2.5, cycles=1,
+                            sensor_noise=False, gains={**gains(law, gain_set), **extra})
+            assert nat.record.meta["engine"] == "native", (law, extra)
+            assert np.max(np.abs(nat.record["y_deg"] - py.record["y_deg"])) <= 1e-10, (
+                gain_set, law, extra)
 
 
 def test_native_loop_equals_the_python_loop_with_noise_and_other_parameters(built_native):
@@ -104,7 +119,9 @@ def test_gains_and_variant_reach_the_c_core(built_native):
     assert abs(with_obs.rmste_deg - nat.rmste_deg) > 0.1
 
 
-def test_engines_choose_and_refuse(built_native, tmp_path, monkeypatch):
+def test_engines_choose_and_refuse(built_native, monkeypatch):
+    import warnings
+
     auto = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL, engine="auto")
     assert auto.record.meta["engine"] == "native"
     lin = track("sine-0.5hz", cycles=1, warmup_cycles=0, plant="linear", engine="auto")
@@ -114,17 +131,54 @@ def test_engines_choose_and_refuse(built_native, tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="callback"):
         track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native",
               on_step=lambda k, row: None)
-    monkeypatch.setenv("PAMSIM_CACHE_DIR", str(tmp_path / "empty"))
+    # no compiler: the Python loop, and one line that says why; PAMSIM_NATIVE=0: silent
+    for env, why, refused in ((("CC", "no-such-cc"),
+                               "the native loop cannot be built here ($CC is 'no-such-cc'",
+                               "not available here"),
+                              (("PAMSIM_NATIVE", "0"), None, "PAMSIM_NATIVE")):
+        monkeypatch.setenv(*env)
+        native.native_library.cache_clear()
+        native._SAID.clear()
+        try:
+            with warnings.catch_warnings(record=True) as said:
+                warnings.simplefilter("always")
+                assert native.native_library() is None
+                fallback = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
+                                 engine="auto")
+            assert "engine" not in fallback.record.meta
+            notes = [str(w.message) for w in said if issubclass(w.category, UserWarning)]
+            assert (notes == []) if why is None else (len(notes) == 1 and why in notes[0]), notes
+            with pytest.raises(ConfigError, match=refused):
+                track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native")
+        finally:
+            monkeypatch.undo()
+            native.native_library.cache_clear()
+
+
+def test_the_native_loop_is_built_on_first_use_said_once(tmp_path, monkeypatch):
+    """A fresh cache: the first run that can go native builds the library (one line),
+    the next finds it."""
+    import warnings
+
+    from conftest import have_cc
+
+    if not have_cc():
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("PAMSIM_CACHE_DIR", str(tmp_path))
     native.native_library.cache_clear()
     try:
-        assert native.native_library() is None
-        fallback = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
-                         engine="auto")
-        assert "engine" not in fallback.record.meta
-        with pytest.raises(ConfigError, match="pamsim fmu build --native"):
-            track("sine-0.5hz", cycles=1, model=PAPER_MODEL, engine="native")
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            first = track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
+                          engine="auto")
+            native.native_library.cache_clear()
+            assert native.native_library() is not None
+        assert first.record.meta["engine"] == "native"
+        notes = [str(w.message) for w in said if issubclass(w.category, UserWarning)]
+        assert len(notes) == 1 and notes[0].startswith("built the native loop into "
+                                                       f"{tmp_path}"), notes
+        assert native._verified(native.native_path())
     finally:
-        monkeypatch.undo()
         native.native_library.cache_clear()
 
 
@@ -136,7 +190,8 @@ def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native,
     assert {s.engine for _, s in reproduce._specs(PAPER_MODEL, 1, 0, None)} == {"auto"}
     seen = []
     real_track = runner.track
-    monkeypatch.setattr(runner, "track", lambda spec: seen.append(real_track(spec)) or seen[-1])
+    monkeypatch.setattr(runner, "track",
+                        lambda spec, **kw: seen.append(real_track(spec, **kw)) or seen[-1])
     point = Point(index=0, sample=0, scenario="sine-0.5hz", controller="dsmc", plant="mujoco",
                   cycles=1, warmup_cycles=0, seed=0, gains={"lam": 0.2, "k_sw": 0.01},
                   model=dataclasses.asdict(PAPER_MODEL))
@@ -179,3 +234,22 @@ def test_a_damaged_cached_library_is_built_again_not_loaded(built_native, tmp_pa
     assert proc.returncode == 0, proc.stderr  # no bus error
     assert proc.stdout.strip() == "native" and "did not match its recorded digest" in proc.stderr
     assert path.read_bytes() == whole and native._verified(path)
+
+
+def test_the_open_loop_on_the_native_rig_equals_the_python_plant(built_native):
+    """Identification's experiments and the authority: the same angles, noise on."""
+    from pamsim.identification.runner import run_experiment
+    from pamsim.identification.signals import paper_experiments
+    from pamsim.plant import Plant, PlantFactory, authority
+
+    exp = next(e for e in paper_experiments() if e.name == "step-0.4mpa")
+    for load in (0.0, 2.5):
+        u = exp.signal(0.005)
+        plant = Plant(load_kg=load, seed=3)
+        y_py = [plant.reset(0.0)] + [plant.step(float(v)) for v in u[:-1]]
+        y_nat = native.open_loop(Plant(load_kg=load, seed=3), u)
+        assert np.ptp(y_py) > 5.0 and np.array_equal(y_nat, y_py)
+    assert run_experiment(PlantFactory("mujoco"), exp).engine == "native"
+    assert native.open_loop(PlantFactory("linear")(), u) is None  # not the MuJoCo rig
+    fast = authority(2.5, freqs_hz=(1.0,), cycles=2, open_loop=native.open_loop)
+    assert fast == authority(2.5, freqs_hz=(1.0,), cycles=2)

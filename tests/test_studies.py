@@ -58,6 +58,24 @@ def test_load_slows_the_loop(model):
     assert loaded.rmste_deg > free.rmste_deg
 
 
+@pytest.mark.parametrize("engine", ("python", "auto"))
+def test_a_reused_plant_runs_as_a_new_one(model, engine):
+    """Workers keep their plants (track(..., plants=)): a run on a plant an earlier run
+    left behind equals the run on a new plant, noise and all."""
+    first = TrackSpec("sine-1.0hz", "dsmc", 2.5, cycles=1, model=model, engine=engine,
+                      gains={"variant": "delay"})
+    second = TrackSpec("sine-1.0hz", "dfismc", 2.5, cycles=1, model=model, engine=engine)
+    plants: dict = {}
+    a = track(first, plants=plants)
+    b = track(second, plants=plants)
+    assert b.plant is a.plant and len(plants) == 1
+    fresh = track(second)
+    for name, col in fresh.record.columns.items():
+        assert np.array_equal(b.record[name], col), name
+    track(TrackSpec("sine-1.0hz", "dfismc", 0.0, cycles=1, model=model), plants=plants)
+    assert len(plants) == 2  # another load: another plant
+
+
 def test_track_json_contract(capsys):
     rc = main(["track", "--scenario", "sine-1.0hz", "--controller", "dsmc", "--cycles", "1",
                "--json"])
@@ -117,8 +135,14 @@ def test_reproduce_json_contract(tmp_path, capsys):
     rc = main(["reproduce", "--out", str(tmp_path), "--cycles", "2", "--json"])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s"}
+    assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs"}
     assert set(doc["identification"]) == {"experiments", "mean", "sd", "chosen"}
+    # every run it made, with its simulated time: 9 experiments, 120 runs, 2 authorities
+    # (and the validation's 24 cells of ten cycles: no 2-cycle run can stand for one)
+    assert [sum(r["kind"] == k for r in doc["runs"]) for k in
+            ("identification", "tracking", "authority", "validation")] == [9, 120, 2, 24]
+    assert doc["sim_s"] == pytest.approx(sum(r["sim_s"] for r in doc["runs"]))
+    assert all(r["sim_s"] > 0 and r["engine"] in ("native", "python") for r in doc["runs"])
     # the paper's columns: DFISMC delay with its observer, DSMC delay without one
     assert len(doc["rows"]) == 24
     for row in doc["rows"]:

@@ -28,8 +28,8 @@ from ..trajectories import SCENARIOS
 from .track import LOADS_KG, TrackSpec, design_model, track
 
 __all__ = ["validate", "run_cells", "calibration_rmste", "targets", "markdown", "plot",
-           "report_part", "Cell", "CELLS", "LAW_LABELS", "CALIBRATION_ROLE", "HELD_OUT_ROLE",
-           "VARIANT",
+           "report_part", "section", "document", "cell_spec", "cell_row", "Cell", "CELLS",
+           "LAW_LABELS", "CALIBRATION_ROLE", "HELD_OUT_ROLE", "VARIANT",
            "CYCLES", "WARMUP_CYCLES", "LAWS", "CELL_KEYS", "FIGURE", "TARGETS"]
 
 #: The laws of Tables 4 and 5, in their column order. Both run with the same
@@ -83,7 +83,8 @@ class Cell:
 CELLS = tuple(Cell(sid, load, law) for sid in SCENARIOS for load in LOADS_KG for law in LAWS)
 
 
-def _spec(cell: Cell, params, model, engine: str) -> TrackSpec:
+def cell_spec(cell: Cell, params, model, engine: str = "auto") -> TrackSpec:
+    """The run of one cell (what :func:`run_cells` runs, for a caller's own pool)."""
     gains = table3_gains(cell.controller)
     return TrackSpec(cell.scenario, cell.controller, cell.load_kg, cycles=CYCLES,
                      warmup_cycles=WARMUP_CYCLES, params=params, model=model, engine=engine,
@@ -112,11 +113,8 @@ def run_cells(params: PlantParams | None = None, model=None, cells: Iterable[Cel
     """
     cells = list(cells)
     model = model if model is not None else design_model("mujoco", params)
-    rmste = list(map_fn(_run, [_spec(c, params, model, engine) for c in cells]))
-    return [{"scenario": c.scenario, "load_kg": c.load_kg, "controller": c.controller,
-             "plant_rmste_deg": r, "paper_rmste_deg": c.paper_rmste_deg,
-             "ratio": r / c.paper_rmste_deg, "role": c.role}
-            for c, r in zip(cells, rmste, strict=True)]
+    rmste = list(map_fn(_run, [cell_spec(c, params, model, engine) for c in cells]))
+    return [cell_row(c, r) for c, r in zip(cells, rmste, strict=True)]
 
 
 def calibration_rmste(params: PlantParams, model) -> dict[str, float]:
@@ -165,7 +163,18 @@ def validate(params: PlantParams | None = None, *, engine: str = "auto",
     (24, 6)
     """
     model = design_model("mujoco", params)
-    rows = run_cells(params, model, CELLS, engine, map_fn)
+    return document(run_cells(params, model, CELLS, engine, map_fn), model)
+
+
+def cell_row(cell: Cell, rmste_deg: float) -> dict[str, Any]:
+    """One cell's row (keys :data:`CELL_KEYS`) from its run's RMSTE [deg]."""
+    return {"scenario": cell.scenario, "load_kg": cell.load_kg, "controller": cell.controller,
+            "plant_rmste_deg": rmste_deg, "paper_rmste_deg": cell.paper_rmste_deg,
+            "ratio": rmste_deg / cell.paper_rmste_deg, "role": cell.role}
+
+
+def document(rows: list[dict[str, Any]], model) -> dict[str, Any]:
+    """The validation document of the cells' ``rows`` on the design ``model``."""
     return {"cells": rows,
             "targets": [{"target": n, "wanted": w, "plant": g, "met": ok}
                         for n, w, g, ok in targets(rows)],
@@ -226,12 +235,15 @@ def report_part(img_dir, params: PlantParams | None = None, map_fn: Callable = m
     ``img_dir``, named for the report as ``figure_prefix/FIGURE``) and its JSON part."""
     doc = validate(params, map_fn=map_fn)
     plot(doc, Path(img_dir) / FIGURE)
-    ref = f"{figure_prefix}/{FIGURE}"
-    text = ("## Closed-loop validation\n\nThe paper's laws without learning (`variant="
+    return section(doc, figure_prefix), {"figval": f"{figure_prefix}/{FIGURE}"}, doc
+
+
+def section(doc: dict[str, Any], figure_prefix: str = "img") -> str:
+    """The report's Markdown section for ``doc``, its figure as ``figure_prefix/FIGURE``."""
+    return ("## Closed-loop validation\n\nThe paper's laws without learning (`variant="
             "\"delay\"`, Table 3 gains), designed on the plant's own multisine model, "
             "scored over ten cycles from the start (`pamsim validate`). Both run with the "
             "delay variant's disturbance observer, DSMC too (the paper's columns above run "
             "the conventional DSMC without it): the plant's calibration used Table 4's DSMC "
             "column with this law, and every other cell is held out (docs/plant.md).\n\n"
-            + markdown(doc, ref))
-    return text, {"figval": ref}, doc
+            + markdown(doc, f"{figure_prefix}/{FIGURE}"))
