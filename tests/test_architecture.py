@@ -29,11 +29,8 @@ SHORT_FUNCTION_PACKAGES = {
     "pamsim.paper_data", "pamsim.plotting", "pamsim.plugins", "pamsim.pressure",
     "pamsim.progress", "pamsim.protocols", "pamsim.resources", "pamsim.signals",
     "pamsim.streams", "pamsim.trajectories", "pamsim.units", "pamsim.workers", "pamsim.rig",
-    "pamsim.recording"}
+    "pamsim.recording", "pamsim.plant"}
 MAX_SHORT_FUNCTION_LINES = 60
-#: The C sources of fmu/ held to the same 60 lines per function.
-SHORT_FUNCTION_C = {"pamctl.c", "instance.c", "fmi2.c", "fmi3.c", "model_ctl.c", "model_ref.c",
-                    "pamloop.c"}
 
 
 def _modules():
@@ -150,6 +147,12 @@ LAYERS = (
 )
 
 
+#: The one import that goes up, and why (docs/architecture.md): the identification's
+#: runner steps the plant on the native rig when it can, and the native loop's module
+#: imports the plant.
+UPWARD = {("pamsim.identification.runner", "pamsim.fmi.native")}
+
+
 def _layer(module: str) -> int:
     best, found = -1, None
     for i, names in enumerate(LAYERS):
@@ -169,7 +172,8 @@ def test_imports_go_down_the_layers():
     for m, path in mods.items():
         for name, _, line, text in _imports(m, path):
             dep = _own(name, set(mods))
-            if dep and dep != m and not m.startswith(dep + ".") and _layer(dep) < _layer(m):
+            if (dep and dep != m and not m.startswith(dep + ".") and _layer(dep) < _layer(m)
+                    and (m, dep) not in UPWARD):
                 upward.append(f"{path.relative_to(ROOT)}:{line}: {text.strip()}")
     assert sorted(set(upward)) == []
 
@@ -246,8 +250,8 @@ def _c_functions(text: str):
 def test_the_c_functions_stay_small():
     sources = ROOT / "fmu"
     found = {path.name: list(_c_functions(path.read_text()))
-             for path in sorted(sources.glob("*.c")) if path.name in SHORT_FUNCTION_C}
-    assert set(found) == SHORT_FUNCTION_C
+             for path in sorted(sources.glob("*.c"))}  # every C source, held to 60 lines
+    assert {"pamctl.c", "pamrig.c", "pamloop.c", "instance.c"} <= set(found)
     assert all(len(fns) >= 3 for fns in found.values())  # the scanner sees the functions
     long_functions = [f"fmu/{name}:{line} {fn}: {n} lines" for name, fns in found.items()
                       for fn, line, n in fns if n > MAX_SHORT_FUNCTION_LINES]

@@ -35,8 +35,9 @@ def test_the_data_fit_reads_fits_writes_and_identifies_both(tmp_path, monkeypatc
     _csv(paths[1], "sine-1.0hz")
     seen = {}
 
-    def fit(records, base, *, workers, progress):
-        seen.update(names=[r.name for r in records], workers=workers, base=base)
+    def fit(records, base, *, workers, progress, open_loop):
+        seen.update(names=[r.name for r in records], workers=workers, base=base,
+                    native=open_loop is data_fit.open_loop)
         progress("fitted")
         return FitResult(PlantParams(), {r.name: 0.01 for r in records}, 1)
 
@@ -44,7 +45,7 @@ def test_the_data_fit_reads_fits_writes_and_identifies_both(tmp_path, monkeypatc
     said = []
     doc = pamsim.fit_plant_data(paths, tmp_path / "fit.toml", workers=1, progress=said.append,
                                 u_col="dp", y_col="theta", t_col="time")
-    assert seen == {"names": ["a.csv", "b.csv"], "workers": 1, "base": None}
+    assert seen == {"names": ["a.csv", "b.csv"], "workers": 1, "base": None, "native": True}
     assert said[0].startswith("2 record(s)") and said[1] == "fitted"
     assert doc["written"] == str(tmp_path / "fit.toml")
     assert load_params(tmp_path / "fit.toml") == PlantParams()

@@ -1,9 +1,10 @@
 """``pamsim plant fit --data`` as one call: the plant fitted to recorded experiments.
 
 The records are read and checked, the plant's fitted parameters and its transport
-delay fitted to them (:func:`pamsim.calibration.record_fit.fit_records`), written to a TOML
-file, and eq. 4 identified on each record and on the fitted plant driven by it, so
-that the two models can be compared.
+delay fitted to them (:func:`pamsim.calibration.record_fit.fit_records`, the
+experiments' open loop on the native rig; records with two pressures stay on Python),
+written to a TOML file, and eq. 4 identified on each record and on the fitted plant
+driven by it, so that the two models can be compared.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from ..fmi.native import native_library, open_loop
 from ..identification.estimator import fit_sopdt
 from ..plant.params import PlantParams
 from ..plant.params_file import save_params
@@ -71,7 +73,8 @@ def fit_plant_data(paths: Sequence, out, *, base: PlantParams | None = None,
     records = [load_record(path, load_kg=load_kg, **columns) for path in paths]
     check_records(records, ts=records[0].ts)
     say(f"{len(records)} record(s), {sum(r.n for r in records)} samples")
-    result = fit_records(records, base, workers=workers, progress=say)
+    native_library()  # built (and said) once here, before the fit's workers fork
+    result = fit_records(records, base, workers=workers, progress=say, open_loop=open_loop)
     written = save_params(result.params, out, keys=[*(f[0] for f in FITTED),
                                                     "transport_delay_s"],
                           header=f"written by {command} "
@@ -81,6 +84,6 @@ def fit_plant_data(paths: Sequence, out, *, base: PlantParams | None = None,
         identified = r.u is not None  # a rig log holds the two pressures, not u
         rows.append({"record": r.name, "rms_deg": result.rms_deg[r.name],
                      "recorded_model": _model_figures(r.u, r.y, r.ts) if identified else None,
-                     "plant_model": (_model_figures(r.u, simulate(result.params, r), r.ts)
-                                     if identified else None)})
+                     "plant_model": (_model_figures(r.u, simulate(result.params, r, open_loop),
+                                                    r.ts) if identified else None)})
     return {"fitted": fitted_values(result.params), "records": rows, "written": str(written)}

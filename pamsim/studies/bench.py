@@ -24,9 +24,6 @@ import math
 import os
 import platform
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -37,21 +34,22 @@ from controllers import DFISMC, DSMC, PAPER_MODEL
 
 from .track import TrackSpec, design_model, track
 
-__all__ = ["controller_step_us", "closed_loop", "reproduce_wall_s", "run",
+__all__ = ["controller_step_us", "closed_loop", "run",
            "performance_markdown", "TARGETS", "JSON_KEYS"]
 
 #: The speed targets the project set itself: a Python step well inside the 5 ms
 #: period, an FMU cheap enough for a 200 Hz master, a plant 100x faster than real
-#: time and within 3x of MuJoCo's own step, reproduce in 15 s on 2 cores, and a
-#: recording costing less than a fifth of the run it records.
+#: time and within 3x of MuJoCo's own step, reproduce in 15 s on 2 cores and within
+#: 1.5x of its floor (its simulated time at the native loop's speed over its workers),
+#: and a recording costing less than a fifth of the run it records.
 TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us": 15.0,
            "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 3.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
-           "native_loop_vs_mujoco": 1.3}
+           "native_loop_vs_mujoco": 1.3, "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
              "closed_loop_vs_mujoco", "native_loop_rtf", "native_loop_vs_mujoco",
-             "reproduce_wall_s")
+             "reproduce_wall_s", "reproduce_vs_floor", "sweep_vs_floor")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -115,16 +113,6 @@ def closed_loop(repeats: int = 3, cycles: int = 10, params=None) -> dict[str, fl
             "periods": n_periods}
 
 
-def reproduce_wall_s(workers: int) -> float:
-    """Wall time of a whole ``pamsim reproduce`` in a fresh process [s]."""
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "pamsim", "reproduce", "--out", tmp,
-                        "--workers", str(workers), "--json"], check=True,
-                       stdout=subprocess.DEVNULL)
-        return time.perf_counter() - t0
-
-
 def _benchmark(name: str, **kwargs) -> dict[str, Any]:
     """``measure()`` of ``benchmarks/<name>.py`` (installed as ``pamsim.benchmarks``)."""
     return importlib.import_module(f"pamsim.benchmarks.{name}").measure(**kwargs)
@@ -156,16 +144,23 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
     native = _benchmark("bench_native", params=params)
     recording = _benchmark("bench_recording")
     plant = _benchmark("bench_plant")
-    rep = ({} if skip_reproduce else
-           {"1": reproduce_wall_s(1), "2": reproduce_wall_s(2)})
+    floors = _benchmark("bench_floor", native_rtf=native["native_loop_rtf"],
+                        reproduce_too=not skip_reproduce)
+    rep, vs_floor = {}, floors.get("reproduce")
+    if vs_floor is not None:
+        one = importlib.import_module("pamsim.benchmarks.bench_floor").reproduce_run(1)
+        rep = {"1": one["wall_s"], str(vs_floor["workers"]): vs_floor["wall_s"]}
     doc = {"controller_step_us": steps, "fmu_core_step_us": fmu["fmu_core_step_us"],
            "fmu_dostep_us": fmu["fmu_dostep_us"],
            "closed_loop_rtf": loop["closed_loop_rtf"],
            "closed_loop_vs_mujoco": loop["closed_loop_vs_mujoco"],
            "native_loop_rtf": native["native_loop_rtf"],
            "native_loop_vs_mujoco": native["native_loop_vs_mujoco"],
-           "reproduce_wall_s": rep}
+           "reproduce_wall_s": rep,
+           "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"],
+           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"]}
     return {**doc, "details": {"closed_loop": loop, "native_loop": native,
+                               "reproduce": vs_floor, "sweep": floors["sweep"],
                                "recording": recording, "plant": plant,
                                **{k: v for k, v in fmu.items() if k not in doc}},
             "machine": machine()}
@@ -176,9 +171,8 @@ def _verdict(value: float, target: float, higher_is_better: bool = False) -> str
     return "met" if ok else "missed"
 
 
-def performance_markdown(res: dict[str, Any], command: str) -> str:
-    m = res["machine"]
-    loop = res["details"]["closed_loop"]
+def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """The table's rows: figure, measured, target, verdict."""
     rep = res["reproduce_wall_s"]
     T = TARGETS
     step = res["controller_step_us"]
@@ -213,7 +207,17 @@ def performance_markdown(res: dict[str, Any], command: str) -> str:
         rows += [("pamsim reproduce, 1 worker", f"{rep['1']:.1f} s", "", ""),
                  ("pamsim reproduce, 2 workers", f"{rep['2']:.1f} s",
                   f"<= {T['reproduce_wall_s_2']:g} s",
-                  _verdict(rep["2"], T["reproduce_wall_s_2"]))]
+                  _verdict(rep["2"], T["reproduce_wall_s_2"])),
+                 ("pamsim reproduce / its floor", f"{res['reproduce_vs_floor']:.2f}",
+                  f"<= {T['reproduce_vs_floor']:g}",
+                  _verdict(res["reproduce_vs_floor"], T["reproduce_vs_floor"]))]
+    return rows
+
+
+def performance_markdown(res: dict[str, Any], command: str) -> str:
+    m = res["machine"]
+    loop = res["details"]["closed_loop"]
+    rows = _rows(res)
     lines = ["# Performance", "",
              f"Generated by `{command}`. Medians over repeats; not a test, not run in CI.", "",
              f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "

@@ -14,8 +14,9 @@ scores with a warm-up are not the paper's protocol.
 The plant is the MuJoCo rig (``plant="mujoco"``), the paper's model (``"linear"``) or
 the rig as an FMU (``"fmu:PATH"`` to PAMRig.fmu, with fmpy as the master; a controller
 FMU makes it a co-simulation of two FMUs). ``engine="auto"`` runs a built-in law on the
-MuJoCo rig through the native closed loop when it is built (pamsim.fmi.native), else
-through the Python loop; ``"python"`` (the default) always takes the Python loop.
+MuJoCo rig through the native closed loop (pamsim.fmi.native, built on first use when
+a C compiler is there), else through the Python loop; ``"python"`` (the default)
+always takes the Python loop.
 """
 
 from __future__ import annotations
@@ -33,7 +34,15 @@ from ..checks import check_run_length
 from ..errors import ConfigError
 from ..fmi.archive import check_archive, fmu_file
 from ..fmi.foreign import FMUMap
-from ..fmi.native import native_library, run_native, say_fallback, supports, unsupported
+from ..fmi.native import (
+    ENV_NATIVE,
+    native_disabled,
+    native_library,
+    run_native,
+    say_fallback,
+    supports,
+    unsupported,
+)
 from ..fmi.plant import FMU_PLANT_PREFIX, FMUPlant, FMUPlantIO
 from ..identification.runner import run_experiment
 from ..identification.signals import CHOSEN_EXPERIMENT, paper_experiments
@@ -53,7 +62,7 @@ from ..plant.factory import DEFAULT_SEED, PLANT_KINDS, PlantFactory, make_plant
 from ..protocols import as_controller
 from ..trajectories import DEFAULT_CYCLES, scenario
 
-__all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model",
+__all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model", "reused_plant",
            "TRACK_KEYS", "LOADS_KG", "DEFAULT_WARMUP_CYCLES", "ENGINES"]
 
 #: Loads of the two experiment sets [kg] (Section 4.1: no load and m = 2.5 kg).
@@ -116,9 +125,9 @@ class TrackSpec:
     sensor_noise : bool
         The potentiometer's noise on or off.
     engine : {"python", "native", "auto"}
-        The Python loop (the reference, the default), the native loop of ``pamsim fmu
-        build --native`` (an error if it is not built or cannot run this spec), or
-        native when it can (what reproduce and sweep use).
+        The Python loop (the reference, the default), the native loop (built on first
+        use; an error if it cannot be built or cannot run this spec), or native when it
+        can (what reproduce and sweep use).
     step_timeout_s : float, optional
         Run a ``python:`` or ``fmu:`` controller in a process of its own whose crash,
         exit or step longer than this [s] ends the run with an error naming it
@@ -190,7 +199,8 @@ class TrackResult:
         return float(self.document["rmste_deg"])
 
 
-def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
+def track(spec: TrackSpec | str, *, on_step=None, plants: dict | None = None,
+          **fields) -> TrackResult:
     """Run one scenario.
 
     Parameters
@@ -199,6 +209,11 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
         The run, or a scenario id with the other :class:`TrackSpec` fields as keywords.
     on_step : callable, optional
         ``on_step(k, row)`` after every control period (see :func:`pamsim.loop.run_loop`).
+    plants : dict, optional
+        A cache of MuJoCo plants to reuse (:func:`reused_plant`): a worker that runs many
+        points keeps one, so that a run on the plant of an earlier one does not build
+        it again. The result's ``plant`` is then that shared plant, valid until the
+        next run.
     **fields
         :class:`TrackSpec` fields (over ``spec``'s when it is one); an unknown one is a
         TypeError naming it.
@@ -220,7 +235,8 @@ def track(spec: TrackSpec | str, *, on_step=None, **fields) -> TrackResult:
     elif fields:
         spec = replace(spec, **fields)
     spec.check()
-    plant = _make_plant(spec)  # first: an FMU that is not the rig is refused at once
+    # first: an FMU that is not the rig is refused at once
+    plant = reused_plant(spec, plants) if plants is not None else _make_plant(spec)
     traj = scenario(spec.scenario)
     try:
         ctl = as_controller(_make_controller(spec, traj))
@@ -288,12 +304,34 @@ def _make_plant(spec: TrackSpec):
     return make_plant(spec.plant, spec.load_kg, spec.params, spec.seed, **extra)
 
 
+#: Plants a cache of :func:`reused_plant` keeps (the most recent ones).
+PLANT_CACHE_SIZE = 4
+
+
+def reused_plant(spec: TrackSpec, plants: dict):
+    """The MuJoCo plant of ``spec`` from ``plants`` (its load, parameters, seed, noise
+    and P0), built and kept there if it is not; any other plant is built. A plant's
+    ``reset``, which every run starts with, brings back everything a run changes (its
+    data, the model's switched valve and tangent terms, the noise's seed), so a run on
+    a kept plant is the run on a new one (tested); building one compiles the MJCF,
+    about a sixth of a short native run."""
+    if spec.plant != "mujoco":
+        return _make_plant(spec)
+    key = (spec.load_kg, spec.params, spec.seed, spec.sensor_noise, spec.p0_mpa)
+    plant = plants.pop(key, None) or _make_plant(spec)
+    plants[key] = plant  # the most recent last
+    while len(plants) > PLANT_CACHE_SIZE:
+        plants.pop(next(iter(plants)))
+    return plant
+
+
 def _native(spec: TrackSpec, ctl, plant, on_step) -> bool:
     """Whether the run goes through the native loop (ConfigError if it must and cannot)."""
     if spec.engine == "python":
         return False
     why = ("a per-period callback needs the Python loop" if on_step is not None else
-           "the native loop is not built: run pamsim fmu build --native"
+           f"${ENV_NATIVE} turns the native loop off" if native_disabled() else
+           "the native loop is not available here (no C compiler, or its build failed)"
            if native_library() is None else
            "the native loop runs the built-in laws the C core has on the MuJoCo plant"
            if not supports(spec.controller, ctl, plant) else "")

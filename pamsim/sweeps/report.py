@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import plotting
 from ..docblocks import replace_block
 from ..laws import PAPER_LAW_NAMES
 from .runner import FAILED_STATUSES
@@ -52,27 +53,12 @@ def summarize(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _plt():
-    import matplotlib  # heavy: kept off the import path of pamsim
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
-
-    return plt
-
-
 def _plain_log(ax, which: str = "both") -> None:
-    """Log axes labelled 2, 5, 10 rather than 2x10^0 (ranges here span a few decades)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: imported on use
-
-    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    """The log axes among ``which`` labelled 2, 5, 10 rather than 2x10^0 (ranges here span
+    a few decades); linear axes are left alone."""
     for name in ("x", "y") if which == "both" else (which,):
-        axis = getattr(ax, f"{name}axis")
-        if getattr(ax, f"get_{name}scale")() != "log":
-            continue
-        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_major_formatter(fmt)
-        axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
+        if getattr(ax, f"get_{name}scale")() == "log":
+            plotting.plain_log_axis(ax, name)
 
 
 _COLORS = {"dfismc": "tab:blue", "dsmc": "tab:red"}
@@ -96,7 +82,7 @@ def plot_rmste_vs(study: Study, rows, path) -> Path | None:
     names = _swept(study)
     if not names:
         return None
-    plt = _plt()
+    plt = plotting.pyplot()
     ncol = min(3, len(names))
     nrow = math.ceil(len(names) / ncol)
     fig, axs = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.3 * nrow), squeeze=False)
@@ -132,9 +118,7 @@ def plot_rmste_vs(study: Study, rows, path) -> Path | None:
     fig.suptitle(f"{study.name}: RMSTE against each swept parameter (x: diverged)",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 #: The gain pair mapped for each law: (x axis, y axis, labels).
@@ -142,15 +126,14 @@ GAIN_MAPS = {"dfismc": ("gains.alpha", "gains.k_i", "alpha", "K_I"),
              "dsmc": ("gains.lam", "gains.k_sw", "lambda", "K_sw [deg]")}
 
 
-def _grid_panel(ax, rs, axes, xname: str, yname: str, norm):
-    """One scenario's map on a grid of both gains: the median RMSTE per cell, x where a
-    point diverged or failed, o where one saturated."""
-    xv = list(axes[xname].values)
-    yv = list(axes[yname].values)
+def _grid_panel(ax, rs, xaxis, yaxis, norm):
+    """A gain grid's cells: the median RMSTE of each (printed in it), x where a point
+    diverged or failed, o where one saturated."""
+    xv, yv = list(xaxis.values), list(yaxis.values)
     z = np.full((len(yv), len(xv)), np.nan)
     for i, yval in enumerate(yv):
         for j, xval in enumerate(xv):
-            cell = [r for r in rs if r[xname] == xval and r[yname] == yval]
+            cell = [r for r in rs if r[xaxis.name] == xval and r[yaxis.name] == yval]
             vals = [_y(r) for r in cell if math.isfinite(_y(r))]
             if vals:
                 z[i, j] = float(np.median(vals))
@@ -170,15 +153,16 @@ def _grid_panel(ax, rs, axes, xname: str, yname: str, norm):
     return im
 
 
-def _scatter_panel(ax, rs, axes, xname: str, yname: str, norm):
-    """One scenario's map of drawn gains: a point per run, x where it diverged or failed."""
+def _scatter_panel(ax, rs, xaxis, yaxis, norm):
+    """Randomly drawn gains: one dot per point by its RMSTE, x where it diverged or
+    failed."""
     ok = [r for r in rs if math.isfinite(_y(r))]
-    im = ax.scatter([r[xname] for r in ok], [r[yname] for r in ok],
+    im = ax.scatter([r[xaxis.name] for r in ok], [r[yaxis.name] for r in ok],
                     c=[_y(r) for r in ok], norm=norm, cmap="viridis", s=25)
     bad = [r for r in rs if r["status"] in ("diverged", *FAILED_STATUSES)]
-    ax.scatter([r[xname] for r in bad], [r[yname] for r in bad], marker="x",
+    ax.scatter([r[xaxis.name] for r in bad], [r[yaxis.name] for r in bad], marker="x",
                color="k", s=30)
-    if axes[yname].form in ("logspace", "loguniform"):
+    if yaxis.form in ("logspace", "loguniform"):
         ax.set_yscale("log")
     return im
 
@@ -195,7 +179,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
         return None
     from matplotlib.colors import LogNorm  # heavy: imported on use
 
-    plt = _plt()
+    plt = plotting.pyplot()
     rs_all = [r for r in rows if r["controller"] == controller]
     fig, axs = plt.subplots(1, len(study.scenarios), figsize=(4.8 * len(study.scenarios), 4),
                             squeeze=False, layout="constrained")
@@ -205,8 +189,10 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
     im = None
     for ax, sid in zip(axs.flat, study.scenarios, strict=True):
         rs = [r for r in rows if r["controller"] == controller and r["scenario"] == sid]
-        panel = _grid_panel if grid else _scatter_panel
-        im = panel(ax, rs, axes, xname, yname, norm)
+        if grid:
+            im = _grid_panel(ax, rs, axes[xname], axes[yname], norm)
+        else:
+            im = _scatter_panel(ax, rs, axes[xname], axes[yname], norm)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(sid, fontsize=9)
@@ -215,9 +201,7 @@ def plot_stability(study: Study, rows, path, controller: str = "dfismc") -> Path
         _plain_log(cb.ax, "y")
     fig.suptitle(f"{study.name}: {controller.upper()} over ({xlabel}, {ylabel}); "
                  f"x diverged, o saturated", fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 def _pairs(study: Study, rows) -> list[tuple[str, float, float, str, str]]:
@@ -244,7 +228,7 @@ def plot_pairs(study: Study, rows, path) -> Path | None:
     pairs = [p for p in pairs if math.isfinite(p[1]) and math.isfinite(p[2])]
     if not pairs:
         return None
-    plt = _plt()
+    plt = plotting.pyplot()
     fig, ax = plt.subplots(figsize=(5, 5))
     for si, sid in enumerate(study.scenarios):
         ps = [p for p in pairs if p[0] == sid]
@@ -271,9 +255,7 @@ def plot_pairs(study: Study, rows, path) -> Path | None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plotting.save(fig, path)
 
 
 def md_table(summary: Sequence[Mapping[str, Any]]) -> str:
@@ -298,70 +280,9 @@ def _draw_stats(rows) -> dict[str, float]:
             "kept": len(by_sample) / (len(by_sample) + float(np.sum(rej)))}
 
 
-def _write_summary_csv(path: Path, summary) -> None:
-    """``summary.csv``: one row per scenario and controller, cells formatted."""
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
-        w.writeheader()
-        for s in summary:
-            w.writerow({k: fmt_cell(v) for k, v in s.items()})
-
-
-def _draw_figures(study: Study, rows, fig_dir: Path) -> dict[str, Path]:
-    """The study's figures that its points allow: label -> file."""
-    figs = {}
-    plots = [("rmste", plot_rmste_vs, {}),
-             ("stability", plot_stability, {"controller": "dfismc"}),
-             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
-             ("pairs", plot_pairs, {})]
-    for label, fn, kw in plots:
-        p = fn(study, rows, fig_dir / f"{study.name}_{label}.png", **kw)
-        if p is not None:
-            figs[label] = p
-    return figs
-
-
-def _pair_lines(study: Study, rows) -> list[str]:
-    """Per scenario, how often DFISMC beats DSMC on the same draw (both laws run)."""
-    lines = []
-    pairs = [p for p in _pairs(study, rows) if math.isfinite(p[1]) and math.isfinite(p[2])]
-    if pairs and set(PAPER_LAW_NAMES) <= set(study.controllers):
-        for sid in study.scenarios:
-            ps = [p for p in pairs if p[0] == sid]
-            if ps:
-                ratio = np.median([p[2] / p[1] for p in ps])
-                lines.append(f"\n{sid}: DFISMC has the lower RMSTE in "
-                             f"{sum(p[2] < p[1] for p in ps)} of {len(ps)} paired runs; "
-                             f"median ratio DFISMC/DSMC {ratio:.2f}.")
-    return lines
-
-
-def _failure_lines(rows) -> list[str]:
-    """How many points failed, by kind, and the first one's error (none: no line)."""
-    errors = [r for r in rows if r["status"] in FAILED_STATUSES]
-    if not errors:
-        return []
-    kinds = {k: sum(r["status"] == k for r in errors) for k in FAILED_STATUSES}
-    how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
-        f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
-    return [f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`."]
-
-
-def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
-                 ) -> dict[str, Any]:
-    """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
-
-    With ``doc`` (a markdown file holding ``<!-- sweep-report:begin NAME -->`` and
-    ``<!-- sweep-report:end NAME -->``), the block between the two marks is replaced
-    by the generated summary.
-    """
-    out = Path(out)
-    fig_dir = Path(fig_dir) if fig_dir else out
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(rows)
-    _write_summary_csv(out / "summary.csv", summary)
-    figs = _draw_figures(study, rows, fig_dir)
+def _summary_lines(study: Study, rows, summary, command: str) -> list[str]:
+    """The summary's paragraphs: what was run and by which sources, the design
+    models drawn, the table, the paired comparison and the failed points."""
     scored = (f"{study.cycles} recorded cycles after {study.warmup_cycles} warm-up cycle(s)"
               if study.warmup_cycles else f"{study.cycles} cycles scored from the start")
     lines = [f"Study `{study.name}` ({study.source}): {len(rows)} points, plant "
@@ -380,7 +301,53 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
             f"kept models: {ds['dc_min']:.3g} to {ds['dc_max']:.3g} deg/MPa (median "
             f"{ds['dc_median']:.3g}); dead time {ds['d_min']} to {ds['d_max']} samples.")
     lines.append("\n" + md_table(summary))
-    lines += _pair_lines(study, rows) + _failure_lines(rows)
+    pairs = [p for p in _pairs(study, rows) if math.isfinite(p[1]) and math.isfinite(p[2])]
+    if pairs and set(PAPER_LAW_NAMES) <= set(study.controllers):
+        for sid in study.scenarios:
+            ps = [p for p in pairs if p[0] == sid]
+            if ps:
+                ratio = np.median([p[2] / p[1] for p in ps])
+                lines.append(f"\n{sid}: DFISMC has the lower RMSTE in "
+                             f"{sum(p[2] < p[1] for p in ps)} of {len(ps)} paired runs; "
+                             f"median ratio DFISMC/DSMC {ratio:.2f}.")
+    errors = [r for r in rows if r["status"] in FAILED_STATUSES]
+    if errors:
+        kinds = {k: sum(r["status"] == k for r in errors) for k in FAILED_STATUSES}
+        how = ("" if kinds["error"] == len(errors) else " (" + ", ".join(
+            f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n) + ")")
+        lines.append(f"\n{len(errors)} point(s) failed{how}; first: `{errors[0]['error']}`.")
+    return lines
+
+
+def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
+                 ) -> dict[str, Any]:
+    """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
+
+    With ``doc`` (a markdown file holding ``<!-- sweep-report:begin NAME -->`` and
+    ``<!-- sweep-report:end NAME -->``), the block between the two marks is replaced
+    by the generated summary.
+    """
+    out = Path(out)
+    fig_dir = Path(fig_dir) if fig_dir else out
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(rows)
+    with (out / "summary.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
+        w.writeheader()
+        for s in summary:
+            w.writerow({k: fmt_cell(v) for k, v in s.items()})
+    figs = {}
+    stem = study.name
+    plots = [("rmste", plot_rmste_vs, {}),
+             ("stability", plot_stability, {"controller": "dfismc"}),
+             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
+             ("pairs", plot_pairs, {})]
+    for label, fn, kw in plots:
+        p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
+        if p is not None:
+            figs[label] = p
+    lines = _summary_lines(study, rows, summary, command)
     body = "\n".join(lines)
     md_dir = Path(doc).parent if doc else out
     fig_md = "\n".join(f"\n![{study.name} {label}]({os.path.relpath(p, md_dir)})"
