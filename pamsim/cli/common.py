@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -10,15 +11,17 @@ from typing import Any
 
 from ..checks import output_dir, output_file
 from ..errors import ConfigError
-from ..jsonio import dumps
+from ..identification.data import RECORD_OPTIONS, option_default
 from ..laws import CONTROLLER_FORMS, GAIN_SETS, LAW_NAMES, controller_options
 from ..plant.params_file import load_params
 from ..recording.files import RerunOptions, check_recording_enabled
+from .jsonio import dumps
 
 __all__ = ["add_rerun_args", "rerun_options", "check_rerun", "need_display",
            "add_controller_arg", "add_gains_arg", "add_controller_options", "controller_choice",
            "add_plant_params_arg", "plant_params", "print_json", "given_flags", "listed",
-           "Once"]
+           "Once", "add_record_options", "record_columns", "options_of", "finite_float",
+           "nonnegative_int"]
 
 
 def add_rerun_args(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
@@ -145,3 +148,50 @@ def plant_params(args: argparse.Namespace):
 def print_json(doc: Any) -> None:
     """Exactly one strict JSON document on stdout."""
     sys.stdout.write(dumps(doc) + "\n")
+
+
+def options_of(suffix) -> tuple[str, ...]:
+    """The record options (argparse destinations) of one format, ``None`` for both."""
+    return tuple(k for k, (kind, _) in RECORD_OPTIONS.items() if kind == suffix)
+
+
+def add_record_options(groups: dict, note: str = "") -> None:
+    """``--t-col`` ... ``--ts`` of :data:`~pamsim.identification.data.RECORD_OPTIONS`, in
+    ``groups[".csv"]``, ``groups[".tdms"]`` and ``groups[None]`` (parsers or argument
+    groups); ``note`` ends each help text."""
+    for name, (kind, what) in RECORD_OPTIONS.items():
+        flag = "--" + name.replace("_", "-")
+        default = option_default(name)
+        said = f" (default {default})" if default is not None else ""
+        if name == "ts":
+            groups[kind].add_argument(flag, type=float, default=None, metavar="S",
+                                      help=f"{what}{note}")
+        else:
+            groups[kind].add_argument(flag, default=None, help=f"{what}{said}{note}")
+
+
+def record_columns(args: argparse.Namespace) -> dict:
+    """The record options given on the command line, as keywords of the readers."""
+    return {k: getattr(args, k) for k in RECORD_OPTIONS if getattr(args, k) is not None}
+
+
+def finite_float(text: str) -> float:
+    """An argparse ``type``: a finite number (``nan`` and ``inf`` are refused)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return x
+
+
+def nonnegative_int(text: str) -> int:
+    """An argparse ``type``: a whole number >= 0 (a seed, a count)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return n

@@ -17,8 +17,6 @@ Exit code 1 when a target on the held-out cells is missed.
 from __future__ import annotations
 
 import argparse
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 from ..checks import IMAGE_SUFFIXES, output_file
@@ -50,10 +48,7 @@ def run(args: argparse.Namespace) -> int:
         output_file(args.png, "--png", suffixes=IMAGE_SUFFIXES)
     params = plant_params(args)
     check_load(max(study.LOADS_KG), params)
-    with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("fork")) as pool:
-        doc = study.validate(params, map_fn=pool.map)
-    if args.png is not None:
-        study.plot(doc, args.png)
+    doc = study.validate(params, workers=args.workers, png=args.png)
     if args.json:
         print_json(doc)
     else:

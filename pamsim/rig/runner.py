@@ -20,12 +20,14 @@ from ..laws import FMU_PREFIX, is_builtin
 from ..loop import SimIO, partial_record, run_loop
 from ..plant.linear import LinearPlant
 from ..plant.mujoco_plant import Plant
+from ..protocols import as_actuator
 from ..signals import Terminated
 from .clock import PacedIO, SoftwareClock
 from .logger import CsvLogger
 from .safety import GuardedController, SafetyLayer
 
-__all__ = ["build_controller", "build_dry_io", "calibrate", "run_rig", "EXIT_SAFETY_STOP",
+__all__ = ["build_controller", "build_dry_io", "dry_plant", "calibrate", "run_rig",
+           "EXIT_SAFETY_STOP",
            "MIN_CALIBRATION_DV", "DEFAULT_CALIBRATION_SAMPLES", "DRY_PLANTS"]
 
 #: Exit code of a run the safety layer stopped.
@@ -62,27 +64,30 @@ def build_controller(spec: str, cfg, params: dict | None = None, fmu_map=None,
                       step_timeout_s=step_timeout_s, valve_max_mpa=cfg.safety.p_max_mpa)
 
 
-def build_dry_io(cfg, plant: str = "auto", pacing: bool = True, params=None):
-    """The simulated plant behind the loop protocol, paced like the rig unless told not to.
-
-    ``params`` (:class:`~pamsim.plant.PlantParams`) sets the physics plant's parameters."""
+def dry_plant(cfg, plant: str = "auto", params=None):
+    """The simulated plant of a dry run: the MuJoCo plant at the config's P0 and ``ts``
+    (``"auto"``, ``"physics"``; ``params``, a :class:`~pamsim.plant.PlantParams`, sets
+    its parameters) or the config's design model (``"linear"``)."""
     if plant not in DRY_PLANTS:
         raise ConfigError(f"unknown dry-run plant {plant!r}; expected {', '.join(DRY_PLANTS)}")
     if plant in ("auto", "physics"):
-        sim = Plant(p0_mpa=cfg.safety.p0_mpa, ts=cfg.ts, params=params)
-    else:
-        sim = LinearPlant(cfg.model)
-    io = SimIO(sim)
-    io.plant_name = type(sim).__name__
+        return Plant(p0_mpa=cfg.safety.p0_mpa, ts=cfg.ts, params=params)
+    return LinearPlant(cfg.model)
+
+
+def build_dry_io(cfg, plant="auto", pacing: bool = True, params=None):
+    """A simulated plant behind the loop protocol, paced like the rig unless told not to.
+
+    ``plant`` is a plant, or the name of one for :func:`dry_plant` (with ``params``)."""
+    io = SimIO(dry_plant(cfg, plant, params) if isinstance(plant, str) else plant)
     if pacing:
-        io = PacedIO(io, SoftwareClock(cfg.ts, cfg.loop.overrun_tolerance_s))
+        return PacedIO(io, SoftwareClock(cfg.ts, cfg.loop.overrun_tolerance_s))
     return io
 
 
 def _extra_names(io) -> list[str]:
-    names = getattr(io, "extra_names", None)
-    if names is not None:
-        return list(names)
+    if io.extra_names is not None:
+        return list(io.extra_names)
     try:
         return list(io.extra())
     except Exception:  # noqa: BLE001 - extras are optional
@@ -99,14 +104,10 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
     vents through the safety layer, writes the log's footer (``status``
     ``interrupted``, ``terminated`` or ``error: ...``) and raises.
     """
+    base_io = as_actuator(base_io)
     safety = SafetyLayer(base_io, cfg)
     ctl = GuardedController(controller, safety)
-    info = {"ts": cfg.ts, "reference": trajectory.name, "n_steps": n_steps,
-            "config": cfg.source, "p0_mpa": cfg.safety.p0_mpa,
-            "p_max_mpa": cfg.safety.p_max_mpa, "safe_state": cfg.safety.safe_state,
-            "pacing": getattr(base_io, "pacing", "none"),
-            "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
-    info.update(meta or {})
+    info = {**_run_info(cfg, trajectory, n_steps, base_io), **(meta or {})}
     logger = None
     if log_path is not None:  # a new file: the log of an earlier run is never replaced
         logger = CsvLogger(log_path, extra_columns=_extra_names(base_io),
@@ -124,7 +125,7 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
                "p_a": p_a, "p_p": p_p, "flags": safety.flags,
                "u_applied": 0.5 * (p_p - p_a), "e_k": row["e_k_deg"],
                "s_k": row["s_k_deg"], "p_hat": row["p_hat_deg"],
-               "late_ms": 1e3 * float(getattr(base_io, "last_late_s", math.nan))}
+               "late_ms": 1e3 * float(base_io.last_late_s)}
         out.update(safety.extra_at_write)
         logger.append(out)
 
@@ -138,13 +139,8 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         stop = exc
         status = "safety_stop"
         record = partial_record(exc)  # the periods before the stop
-        k = last.get("k", -1) + 1
-        if logger is not None and math.isfinite(safety.last_y) and k < ref.size:
-            p_a, p_p = safety.last_command
-            # the vented state is the same pressure in both muscles: u = 0
-            logger.append({"t": k * cfg.ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
-                           "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
-                           "u_applied": 0.5 * (p_p - p_a)})
+        if logger is not None:
+            _log_vented(logger, safety, cfg.ts, ref, last.get("k", -1) + 1)
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (Terminated)
         status = "terminated" if isinstance(exc, Terminated) else "interrupted"
         raise
@@ -152,13 +148,38 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         status = f"error: {type(exc).__name__}: {exc}"
         raise
     finally:
-        stats = getattr(base_io, "timing_stats", None)
         if logger is not None:
-            logger.close(status=status, stop_reason=safety.stop_reason,
-                         stop_flags=safety.stop_flags, vent_count=safety.vent_count,
-                         timing=stats.as_dict() if stats is not None else {},
-                         ended_utc=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
+            _close_log(logger, safety, base_io, status)
     return record, safety, stop
+
+
+def _run_info(cfg, trajectory, n_steps: int, base_io) -> dict:
+    """The run's description for the log's header and the record's meta."""
+    return {"ts": cfg.ts, "reference": trajectory.name, "n_steps": n_steps,
+            "config": cfg.source, "p0_mpa": cfg.safety.p0_mpa,
+            "p_max_mpa": cfg.safety.p_max_mpa, "safe_state": cfg.safety.safe_state,
+            "pacing": base_io.pacing,
+            "started_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
+
+
+def _log_vented(logger, safety, ts: float, ref, k: int) -> None:
+    """The log's row of period ``k``, the vented state after a safety stop (when the
+    last measurement is finite and the reference has the period)."""
+    if math.isfinite(safety.last_y) and k < ref.size:
+        p_a, p_p = safety.last_command
+        # the vented state is the same pressure in both muscles: u = 0
+        logger.append({"t": k * ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
+                       "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
+                       "u_applied": 0.5 * (p_p - p_a)})
+
+
+def _close_log(logger, safety, base_io, status: str) -> None:
+    """The log's footer: how the run ended, the safety layer's stop and the timing."""
+    stats = base_io.timing_stats
+    logger.close({"status": status, "stop_reason": safety.stop_reason,
+                  "stop_flags": safety.stop_flags, "vent_count": safety.vent_count,
+                  "timing": stats.as_dict() if stats is not None else {},
+                  "ended_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")})
 
 
 def calibrate(io, angles: tuple[float, float], samples: int, prompt=input,

@@ -395,21 +395,41 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
               params=None) -> dict[str, Any]:
     """Run everything and write ``out_dir/results.md``, its figures and results.json.
 
-    ``params`` (:class:`~pamsim.plant.PlantParams`) replaces the default plant, for
-    the identification, every run and the authority.
+    Parameters
+    ----------
+    out_dir : path-like
+        The report's folder (created); figures go to ``out_dir/img``.
+    workers : int
+        Worker processes for the runs.
+    cycles : int
+        Reference cycles recorded and scored per run (Section 4.1: 10).
+    warmup_cycles : int
+        Cycles run first and left out of the metrics (default 0, the paper's protocol).
+    rerun_dir : path-like, optional
+        Save one rerun recording per run there.
+    progress : bool
+        Show a progress bar on a terminal.
+    command : str
+        The command the report says made it.
+    params : PlantParams, optional
+        Replaces the default plant, for the identification, every run and the
+        authority.
 
-    Returns the ``--json`` document (:data:`JSON_KEYS`): ``rows`` are the paper's
-    columns (:data:`PAPER_COLUMNS`, Table 3 gains), each a track document with the
-    paper's MTE and RMSTE; ``beyond_rows`` the learning law and the PI-Smith baseline,
-    each with the memoryless law beside it. Every row carries ``variant``,
-    ``disturbance_observer``, ``cycles``, ``warmup_cycles``, ``rmste_first_cycle_deg``,
-    ``rmste_last5_deg`` and the per-cycle ``rmste_cycles_deg``. ``runs`` lists every
-    run made (identification, tracking, authority, and the validation's cells that no
-    tracking run made already) with its ``sim_s``, ``wall_s`` and ``engine``;
-    ``sim_s`` is their sum and ``wall_s`` the whole command's [s]. results.json adds
-    ``variant_rows`` (the printed law, DSMC with its observer), the retuned runs and the
-    validation (:mod:`pamsim.studies.validate`), and leaves out ``runs``
-    (machine-dependent).
+    Returns
+    -------
+    dict
+        The ``--json`` document (:data:`JSON_KEYS`): ``rows`` are the paper's columns
+        (:data:`PAPER_COLUMNS`, Table 3 gains), each a track document with the paper's
+        MTE and RMSTE; ``beyond_rows`` the learning law and the PI-Smith baseline, each
+        with the memoryless law beside it. Every row carries ``variant``,
+        ``disturbance_observer``, ``cycles``, ``warmup_cycles``,
+        ``rmste_first_cycle_deg``, ``rmste_last5_deg`` and the per-cycle
+        ``rmste_cycles_deg``. ``runs`` lists every run made (identification, tracking,
+        authority, and the validation's cells that no tracking run made already) with
+        its ``sim_s`` [s], ``wall_s`` [s] and ``engine``; ``sim_s`` is their sum and
+        ``wall_s`` the whole command's [s]. results.json adds ``variant_rows`` (the
+        printed law, DSMC with its observer), the retuned runs and the validation
+        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` (machine-dependent).
     """
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -428,15 +448,21 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
+    return _write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs)
+
+
+def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict[str, Any]:
+    """results.md and results.json of the runs and the validation (``val_doc``) and the
+    ``--json`` document (``runs``: every run made)."""
     figures = {k: f"img/{v}" for k, v in FIGURES.items()}
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
-    val_doc = pipe.val_doc
     val_md = validate.section(val_doc)
     (out_dir / "results.md").write_text(md.rstrip("\n") + "\n\n" + val_md)
     sim_s = float(sum(r["sim_s"] for r in runs))
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
-           "beyond_rows": rows["beyond"], "wall_s": wall, "sim_s": sim_s, "runs": runs}
+           "beyond_rows": rows["beyond"], "wall_s": meta["wall_s"], "sim_s": sim_s,
+           "runs": runs}
     # the committed results hold no engine or per-run timing: those depend on the machine
     full = {**{k: v for k, v in doc.items() if k != "runs"},
             "variant_rows": rows["printed"] + rows["observer"],

@@ -16,7 +16,9 @@ only, except the ranking, which compares the two laws row by row as the paper di
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -120,7 +122,7 @@ def run_cells(params: PlantParams | None = None, model=None, cells: Iterable[Cel
 def calibration_rmste(params: PlantParams, model) -> dict[str, float]:
     """The calibration cells' RMSTE [deg] by scenario: DSMC without load, on ``model``.
 
-    What ``pamsim plant fit`` hands to :func:`pamsim.plant.calibration.calibrate`."""
+    What ``pamsim plant fit`` hands to :func:`pamsim.calibration.evidence.calibrate`."""
     cells = [c for c in CELLS if c.role == CALIBRATION_ROLE]
     return {row["scenario"]: row["plant_rmste_deg"]
             for row in run_cells(params, model, cells, engine="auto")}
@@ -153,8 +155,30 @@ def targets(rows: list[dict[str, Any]]) -> list[tuple[str, str, str, bool]]:
 
 
 def validate(params: PlantParams | None = None, *, engine: str = "auto",
-             map_fn: Callable = map) -> dict[str, Any]:
+             map_fn: Callable | None = None, workers: int = 1, png=None) -> dict[str, Any]:
     """The validation document: every cell, the targets and the design model.
+
+    Parameters
+    ----------
+    params : PlantParams, optional
+        The plant (default: the documented one).
+    engine : str
+        The loop that runs each cell (:class:`~pamsim.studies.track.TrackSpec`'s:
+        ``"auto"``, ``"python"`` or ``"native"``).
+    map_fn : callable, optional
+        ``map`` over the cells (a pool's); default: ``workers`` processes of their own.
+    workers : int
+        Worker processes when no ``map_fn`` is given (1: this process).
+    png : path-like, optional
+        Also draw plant against paper RMSTE for every cell there (:func:`plot`).
+
+    Returns
+    -------
+    dict
+        ``{"cells", "targets", "design_model", "protocol"}``: one row per cell with
+        :data:`CELL_KEYS` (RMSTE [deg], load [kg]), the targets on the held-out cells,
+        the design model's coefficients and figures (dead time [samples], DC gain
+        [deg/MPa], natural frequency [rad/s]) and the protocol.
 
     Examples
     --------
@@ -162,6 +186,16 @@ def validate(params: PlantParams | None = None, *, engine: str = "auto",
     >>> len(CELLS), sum(c.role == "calibration" for c in CELLS)
     (24, 6)
     """
+    if map_fn is None and workers > 1:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool:
+            return validate(params, engine=engine, map_fn=pool.map, png=png)
+    doc = _document(params, engine, map_fn or map)
+    if png is not None:
+        plot(doc, png)
+    return doc
+
+
+def _document(params, engine: str, map_fn: Callable) -> dict[str, Any]:
     model = design_model("mujoco", params)
     return document(run_cells(params, model, CELLS, engine, map_fn), model)
 

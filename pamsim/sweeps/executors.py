@@ -30,9 +30,9 @@ from .runner import (
     say_native,
 )
 from .spec import Study, load_spec
-from .store import POINTS_FILE, PointLog, fmt_cell, parse_row
+from .store import POINTS_FILE, PointLog, fmt_cell, read_store, rows_in_order
 
-__all__ = ["StudyResult", "run_study", "EXECUTORS"]
+__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS"]
 
 #: Where points run.
 EXECUTORS = ("local", "dask", "serial")
@@ -170,13 +170,17 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     workers : int, optional
         Local processes or LocalCluster workers (default: the CPU count; at most
         :data:`pamsim.checks.MAX_WORKERS_PER_CORE` per core).
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:8786``), with ``executor="dask"``.
+    runner : callable, optional
+        ``runner(point) -> result dict``; default :func:`~.runner.run_point`.
     retry_failed : bool
         Run again the points recorded as failed (``error``, ``timed_out``); ``crashed``
         points are run again on every resume.
-    runner : callable, optional
-        ``runner(point) -> result dict``; default :func:`~.runner.run_point`.
     points : sequence of Point, optional
         The study's points if already expanded (:func:`~.points.expand`).
+    dask_processes : bool
+        The LocalCluster's workers are processes (default) or threads.
     progress : callable, optional
         ``progress(message)`` for what happens (failed points, totals, damaged rows).
     bar_enabled : bool
@@ -186,6 +190,12 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     timeout_s : float, optional
         A point's time limit with the local executor [s] (default
         :func:`~.plan.point_timeout_s`).
+
+    Returns
+    -------
+    StudyResult
+        The rows of the study's points in point order, and how many were run and
+        reused.
     """
     study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
                                             points, base_params)
@@ -201,13 +211,8 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
             _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
         finally:
             log.close()
-    rows = []
-    for p in pts:
-        r = parse_row(done[p.key])
-        r["index"] = p.index  # the row of a repeated point, at each of its places
-        rows.append(r)
-    return StudyResult(rows=rows, computed=len(unique), skipped=len(pts) - len(todo),
-                       path=log.path)
+    return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
+                       skipped=len(pts) - len(todo), path=log.path)
 
 
 def _prepared(study, executor: str, workers, scheduler, runner, points, base_params):
@@ -253,3 +258,50 @@ def _record(stream, log: PointLog, done: dict, n: int, label: str, bar_enabled: 
                     f"{row['status'].replace('_', ' ')}: {row['error']}")
             pbar.update(1)
     say(f"{n} point(s) run in {time.perf_counter() - t0:.0f} s")
+
+
+def read_sweep(study: Study | str | Path, out, *, base_params=None,
+                progress: Callable[[str], None] | None = None) -> StudyResult:
+    """The rows ``out/points.csv`` holds of the study's points, running none (a report of
+    what ran so far).
+
+    Parameters
+    ----------
+    study : Study or path
+        A validated study, or the path of its TOML spec.
+    out : path
+        The study's folder.
+    base_params : PlantParams, optional
+        The MuJoCo plant the points were run on (part of each point's key).
+    progress : callable, optional
+        ``progress(message)`` for damaged lines and points not run yet.
+
+    Returns
+    -------
+    StudyResult
+        One row per point found, in point order (none computed); a ConfigError when the
+        folder has no points file, or none of this study's points.
+    """
+    if not isinstance(study, Study):
+        study = load_spec(study)
+    say = progress or (lambda message: None)
+    path = Path(out) / POINTS_FILE
+    if not path.is_file():
+        raise ConfigError(f"no {path} to report on; run the study first")
+    header, stored, problems = read_store(path)
+    if header != study.columns():
+        raise ConfigError(f"{path} is not a points file of this study (its columns "
+                          f"differ); run the study")
+    for problem in problems:
+        say(f"warning: {problem}; its point is left out until the study runs again")
+    rows, missing = rows_in_order(expand(study, base_params=base_params), stored)
+    if not rows:
+        raise ConfigError(f"{path} has no point of this study (its points are of another "
+                          f"study or of other sources); run the study")
+    if missing:
+        say(f"warning: {len(missing)} of {len(rows) + len(missing)} points are not in "
+            f"{path} (point {', '.join(map(str, missing[:5]))}"
+            f"{', ...' if len(missing) > 5 else ''}); the report covers the "
+            f"{len(rows)} that are: run the study to complete it")
+    return StudyResult(rows, 0, len(rows), path)
+

@@ -29,17 +29,17 @@ from controllers import PAPER_MODEL
 
 from .. import paper_data
 from ..identification.runner import run_experiments
-from ..trajectories import SINE_FREQS_HZ
-from .authority import authority as open_loop_authority
-from .factory import DEFAULT_SEED, PlantFactory
-from .params import PlantParams
-from .stiffness import (
+from ..plant.authority import authority as open_loop_authority
+from ..plant.factory import DEFAULT_SEED, PlantFactory
+from ..plant.params import PlantParams
+from ..plant.stiffness import (
     STIFFNESS_P0_MPA,
     joint_stiffness,
     pressure_independent_share,
     stiffness_markdown,
     stiffness_ratio,
 )
+from ..trajectories import SINE_FREQS_HZ
 
 __all__ = ["TARGETS", "Evaluation", "evaluate", "check", "check_table", "cost", "calibrate",
            "rounded", "fitted_values", "FITTED", "CAL_START", "AUTH_FREQS_HZ", "AUTH_LOADS_KG",
@@ -399,6 +399,16 @@ def fitted_values(p: PlantParams) -> dict:
     return out
 
 
+def _initial_simplex(x0: np.ndarray, scale: float) -> np.ndarray:
+    """``x0`` and one vertex per :data:`FITTED` parameter, ``scale`` times its step away."""
+    simplex = [x0]
+    for i, (_, _, step) in enumerate(FITTED):
+        x = x0.copy()
+        x[i] += scale * step
+        simplex.append(x)
+    return np.array(simplex)
+
+
 def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_START,
               maxfev: int = 300, polish_fev: int = 60, seed: int | None = DEFAULT_SEED,
               progress: Callable[[int, float, PlantParams | None], None] | None = None,
@@ -442,13 +452,8 @@ def calibrate(params: PlantParams | None = None, *, start: dict | None = CAL_STA
 
     def simplex_fit(p0: PlantParams, fev: int, scale: float) -> PlantParams:
         x0 = _to_x(p0)
-        simplex = [x0]
-        for i, (_, _, step) in enumerate(FITTED):
-            x = x0.copy()
-            x[i] += scale * step
-            simplex.append(x)
         minimize(lambda x: score(_from_x(p0, x)), x0, method="Nelder-Mead",
-                 options={"initial_simplex": np.array(simplex), "maxfev": fev,
+                 options={"initial_simplex": _initial_simplex(x0, scale), "maxfev": fev,
                           "xatol": 1e-3, "fatol": 1e-4, "adaptive": True})
         return best["p"]
 
