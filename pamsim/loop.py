@@ -223,32 +223,47 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
         and ``wall_s``.
     """
     controller, io = as_controller(controller), as_actuator(io)
-    p0_mpa, p_max_mpa, write_u = _check_run(controller, io, n_steps, warmup_steps, p0_mpa,
-                                            p_max_mpa)
-    ts = io.ts
-    preview = int(controller.preview)
-    check_run_length(n_steps + preview, ts, f"{n_steps} periods and a preview of {preview}")
-    ref = reference.samples(ts, n_steps, preview)
-    run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
-                "reference": reference.name, **(meta or {})}
+    eq3, ref, head, run_meta = _prepare(controller, io, reference, n_steps, warmup_steps,
+                                        p0_mpa, p_max_mpa, meta)
+    extra_fn = getattr(io, "extra", None) if record_extra else None
+    return _record(controller, io, ref, n_steps, eq3, extra_fn, on_step, head, run_meta)
+
+
+def _record(controller, io, ref, n_steps: int, eq3, extra_fn, on_step, head: dict,
+            run_meta: dict) -> RunRecord:
+    """The periods run and recorded; ``io`` closed whatever happens, and an exception
+    carries the periods finished before it (:func:`partial_record`)."""
     rows: list[tuple] = []
     extras: list[dict] = []
-    extra_fn = getattr(io, "extra", None) if record_extra else None
     wall0 = time.perf_counter()
     at = [0]  # the period an exception ended the run in
     try:
-        _periods(controller, io, ref, n_steps, (p0_mpa, p_max_mpa, write_u), rows, extras,
-                 extra_fn, on_step, at)
+        _periods(controller, io, ref, n_steps, eq3, rows, extras, extra_fn, on_step, at)
     except BaseException as exc:  # the periods before it are kept, marked partial
-        info = {"ts": ts, "preview": preview, "n_steps": n_steps, **run_meta}
-        whole = RunRecord(_columns(rows[:at[0]], extras[:at[0]], ref, n_steps, ts), info)
+        whole = RunRecord(_columns(rows[:at[0]], extras[:at[0]], ref, n_steps, io.ts),
+                          {**head, **run_meta})
         attach_partial(exc, whole.head(at[0], _describe(exc)))
         raise
     finally:
         io.close()
-    info = {"ts": ts, "preview": preview, "n_steps": n_steps, "sim_s": n_steps * ts,
-            "wall_s": time.perf_counter() - wall0, **run_meta}
-    return RunRecord(_columns(rows, extras, ref, n_steps, ts), info)
+    info = {**head, "sim_s": n_steps * io.ts, "wall_s": time.perf_counter() - wall0,
+            **run_meta}
+    return RunRecord(_columns(rows, extras, ref, n_steps, io.ts), info)
+
+
+def _prepare(controller, io, reference: Trajectory, n_steps: int, warmup_steps: int,
+             p0_mpa, p_max_mpa, meta):
+    """:func:`run_loop`'s inputs checked: eq. 3's (P0, p_max, write_u), the reference's
+    samples, the record's first ``meta`` keys and the run's own."""
+    p0_mpa, p_max_mpa, write_u = _check_run(controller, io, n_steps, warmup_steps, p0_mpa,
+                                            p_max_mpa)
+    ts, preview = io.ts, int(controller.preview)
+    check_run_length(n_steps + preview, ts, f"{n_steps} periods and a preview of {preview}")
+    ref = reference.samples(ts, n_steps, preview)
+    run_meta = {"warmup_steps": warmup_steps, "p0_mpa": p0_mpa, "p_max_mpa": p_max_mpa,
+                "reference": reference.name, **(meta or {})}
+    head = {"ts": ts, "preview": preview, "n_steps": n_steps}
+    return (p0_mpa, p_max_mpa, write_u), ref, head, run_meta
 
 
 #: The per-period columns of a row, in the order :func:`_periods` records them.

@@ -17,20 +17,9 @@ PACKAGES = ("pamsim", "controllers")
 #: import path of ``import pamsim`` and ``pamsim --help``.
 HEAVY = {"mujoco", "fmpy", "rerun", "rerun_cli", "matplotlib", "distributed", "dask",
          "nidaqmx", "scipy", "pyarrow"}
-MAX_FUNCTION_LINES = 80
+#: The longest a function may be, in Python and in the C of fmu/ [lines].
+MAX_FUNCTION_LINES = 60
 MAX_MODULE_LINES = 500
-#: The packages held to the shorter limit below (a module belongs to one if its dotted
-#: name is the package or starts with it); the rest of the tree keeps the 80 lines above.
-SHORT_FUNCTION_PACKAGES = {
-    "controllers", "pamsim.studies", "pamsim.identification", "pamsim.calibration",
-    "pamsim.cli", "pamsim.fmi", "pamsim.__main__", "pamsim.checks", "pamsim.docblocks",
-    "pamsim.errors", "pamsim.fielddocs", "pamsim.hardware", "pamsim.isolation", "pamsim.laws",
-    "pamsim.locks", "pamsim.metrics", "pamsim.mujoco_log", "pamsim.outputs",
-    "pamsim.paper_data", "pamsim.plotting", "pamsim.plugins", "pamsim.pressure",
-    "pamsim.progress", "pamsim.protocols", "pamsim.resources", "pamsim.signals",
-    "pamsim.streams", "pamsim.trajectories", "pamsim.units", "pamsim.workers", "pamsim.rig",
-    "pamsim.recording", "pamsim.plant"}
-MAX_SHORT_FUNCTION_LINES = 60
 
 
 def _modules():
@@ -185,22 +174,16 @@ def test_the_layer_check_sees_an_upward_import():
     assert _layer("pamsim.studies.track") < _layer("pamsim.loop") < _layer("controllers.smc")
 
 
-def _function_limit(module: str) -> int:
-    short = any(module == p or module.startswith(p + ".") for p in SHORT_FUNCTION_PACKAGES)
-    return MAX_SHORT_FUNCTION_LINES if short else MAX_FUNCTION_LINES
-
-
 def test_functions_and_modules_stay_small():
     long_functions, long_modules = [], []
-    for module, path in _modules():
+    for _module, path in _modules():
         text = path.read_text()
-        limit = _function_limit(module)
         if text.count("\n") > MAX_MODULE_LINES:
             long_modules.append(f"{path.relative_to(ROOT)}: {text.count(chr(10))} lines")
         for node in ast.walk(ast.parse(text)):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 n = node.end_lineno - node.lineno + 1
-                if n > limit:
+                if n > MAX_FUNCTION_LINES:
                     long_functions.append(f"{path.relative_to(ROOT)}:{node.lineno} "
                                           f"{node.name}: {n} lines")
     assert long_functions == []
@@ -254,7 +237,7 @@ def test_the_c_functions_stay_small():
     assert {"pamctl.c", "pamrig.c", "pamloop.c", "instance.c"} <= set(found)
     assert all(len(fns) >= 3 for fns in found.values())  # the scanner sees the functions
     long_functions = [f"fmu/{name}:{line} {fn}: {n} lines" for name, fns in found.items()
-                      for fn, line, n in fns if n > MAX_SHORT_FUNCTION_LINES]
+                      for fn, line, n in fns if n > MAX_FUNCTION_LINES]
     assert long_functions == []
 
 

@@ -301,6 +301,12 @@ class _Pipeline:
         self.auth[load], self.walls[load] = value[0], value[1:]
         return []
 
+    def by_load(self) -> tuple[dict, dict]:
+        """The authority and its (wall time, engine) per load, in the order of
+        :data:`LOADS_KG` (not in the order their workers finished)."""
+        return ({load: self.auth[load] for load in LOADS_KG},
+                {load: self.walls[load] for load in LOADS_KG})
+
     def _ran(self, task, value) -> list:
         spec = task[1][0]
         self.done[self.index[id(spec)]] = value
@@ -441,8 +447,8 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
     warm_s = {sid: warmup_cycles * scenario(sid).period_s for sid in SCENARIOS}
     pipe = _run_all(lambda m: _specs(m, cycles, warmup_cycles, params), params, workers,
                     rerun_dir, progress, img, warm_s, warmup_cycles)
-    ident, results, auth = pipe.identification(), pipe.results(), pipe.auth
-    runs = _runs(ident, results, pipe.walls) + pipe.validation_runs()
+    ident, results, (auth, walls) = pipe.identification(), pipe.results(), pipe.by_load()
+    runs = _runs(ident, results, walls) + pipe.validation_runs()
     rows, _ = _collect(results)
     rows["beyond"] = beyond.beyond_rows(rows)
     wall = time.perf_counter() - wall0

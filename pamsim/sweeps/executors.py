@@ -200,6 +200,19 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
                                             points, base_params)
     say = progress or (lambda s: None)
+    how = (executor, runner, workers, scheduler, dask_processes, timeout_s)
+    done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled,
+                                           say)
+    return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
+                       skipped=len(pts) - len(todo), path=path)
+
+
+def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enabled: bool,
+                say):
+    """:func:`run_study`'s points run with ``out`` locked: the rows by key, the points
+    still to run when it started, the distinct ones run, and the store's path. ``how``
+    is (executor, runner, workers, scheduler, dask_processes, timeout_s)."""
+    executor, runner, workers, scheduler, dask_processes, timeout_s = how
     with FolderLock(out, "--out", notes=say):
         log = PointLog(Path(out) / POINTS_FILE, study.columns())
         try:
@@ -211,8 +224,7 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
             _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
         finally:
             log.close()
-    return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
-                       skipped=len(pts) - len(todo), path=log.path)
+    return done, todo, unique, log.path
 
 
 def _prepared(study, executor: str, workers, scheduler, runner, points, base_params):
