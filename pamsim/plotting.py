@@ -109,14 +109,22 @@ def figure_legend(fig, axes, ncol: int = 6, loc: str = "upper center",
                frameon=False, **where)
 
 
+#: Decades an axis may span and still be labelled at 1, 2 and 5 of each; a wider one is
+#: labelled at the powers of ten only (the labels would run into each other).
+LABELLED_DECADES = 3.0
+
+
 def plain_log_axis(ax, which: str = "y") -> None:
     """Logarithmic ``which`` axis (``"x"``, ``"y"`` or ``"both"``) labelled with plain
-    numbers (0.5, 1, 2, 5 ...)."""
+    numbers (0.5, 1, 2, 5 ..., or 0.01, 0.1, 1 ... over more than
+    :data:`LABELLED_DECADES`); call it once the data are drawn."""
     from matplotlib.ticker import FuncFormatter, LogLocator  # heavy: as pyplot()
 
     for name in ("x", "y") if which == "both" else (which,):
         getattr(ax, f"set_{name}scale")("log")
         axis = getattr(ax, f"{name}axis")
-        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        lo, hi = sorted(abs(v) for v in getattr(ax, f"get_{name}lim")())
+        wide = lo > 0 and np.log10(hi / lo) > LABELLED_DECADES
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0,) if wide else (1.0, 2.0, 5.0)))
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))

@@ -81,13 +81,15 @@ class Point:
 
 
 #: Sources whose content decides a run's result, by package: the control laws, the
-#: loop, both plants, the tracking run, the rig model, and the C of pamsim's FMUs and
-#: of the native loop (which ``engine="auto"`` takes when it is built).
+#: loop, both plants, the FMU wrappers that step them, the tracking run, the rig model,
+#: and the C of pamsim's FMUs and of the native loop (which ``engine="auto"`` takes
+#: when it is built).
 CODE_FILES = {"controllers": ("*.py",),
               "pamsim": ("laws.py", "plugins.py", "loop.py", "metrics.py", "trajectories.py",
                          "pressure.py", "fmi/controller.py", "fmi/foreign.py",
                          "fmi/native.py", "fmi/description.py", "fmi/rig_description.py",
-                         "units.py", "paper_data.py", "plant/*.py", "studies/track.py"),
+                         "fmi/slave.py", "fmi/plant.py", "units.py", "paper_data.py",
+                         "plant/*.py", "studies/track.py"),
               "pamsim.mjcf": ("*.xml",),
               # the C the native loop and pamsim's FMUs run, and their variable tables
               "pamsim.fmu_sources": ("*.c", "*.h", "*.py")}
