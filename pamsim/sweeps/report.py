@@ -77,6 +77,22 @@ def _y(r) -> float:
     return r["rmste_deg"] if math.isfinite(r["rmste_deg"]) else math.nan
 
 
+def _x_axis(ax, study: Study, name: str, xs: list[float]) -> None:
+    """A swept parameter's axis: logarithmic where it was drawn so (and the DC gain); a
+    parameter the study holds (the DC gain of a drawn model with its gain kept) is named
+    with its value instead of ticks that all read the same."""
+    lo, hi = (min(xs), max(xs)) if xs else (0.0, 0.0)
+    if xs and hi - lo <= 1e-9 * max(abs(hi), abs(lo)):
+        ax.set_xlabel(f"{name} (held at {hi:.6g})")
+        ax.set_xticks([hi], [f"{hi:.6g}"])
+        return
+    ax.set_xlabel(name)
+    logx = name == "model.dc_gain" or any(
+        a.name == name and a.form in ("logspace", "loguniform") for a in study.axes)
+    if logx and lo > 0:
+        ax.set_xscale("log")
+
+
 def plot_rmste_vs(study: Study, rows, path) -> Path | None:
     """RMSTE against each swept parameter (one panel each), per controller and scenario."""
     names = _swept(study)
@@ -100,16 +116,12 @@ def plot_rmste_vs(study: Study, rows, path) -> Path | None:
                 if bad:
                     ax.scatter([r[name] for r in bad], [_y(r) for r in bad], s=22,
                                marker="x", color=_COLORS.get(ctl, "k"), lw=1.0)
-        ax.set_xlabel(name)
         ax.set_ylabel("RMSTE [deg]")
         plotted = [(r[name], _y(r)) for r in rows if math.isfinite(r.get(name, math.nan))
                    and math.isfinite(_y(r))]
         if any(y > 0 for _, y in plotted):
             ax.set_yscale("log")
-        logx = name == "model.dc_gain" or any(
-            a.name == name and a.form in ("logspace", "loguniform") for a in study.axes)
-        if logx and any(x > 0 for x, _ in plotted):
-            ax.set_xscale("log")
+        _x_axis(ax, study, name, [x for x, _ in plotted])
         _plain_log(ax)
         ax.grid(alpha=0.3, which="both")
     for ax in list(axs.flat)[len(names):]:
