@@ -211,7 +211,32 @@ def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                  ("pamsim reproduce / its floor", f"{res['reproduce_vs_floor']:.2f}",
                   f"<= {T['reproduce_vs_floor']:g}",
                   _verdict(res["reproduce_vs_floor"], T["reproduce_vs_floor"]))]
+    rows.append(("pamsim sweep, 200-point Monte Carlo / its floor",
+                 f"{res['sweep_vs_floor']:.2f}", f"<= {T['sweep_vs_floor']:g}",
+                 _verdict(res["sweep_vs_floor"], T["sweep_vs_floor"])))
     return rows
+
+
+def _floors_text(res: dict[str, Any]) -> list[str]:
+    """A paragraph on the two floors: what each command took beside its runs' own time."""
+    d = res["details"]
+    lines = []
+    rep, sw = d.get("reproduce"), d["sweep"]
+    if rep:
+        lines.append(
+            f"A floor is the simulated time of a command's runs at the native loop's "
+            f"real-time factor of this bench, over its workers. `pamsim reproduce` "
+            f"({rep['runs']} runs, {rep['python_runs']} on the Python loop, "
+            f"{rep['sim_s']:.0f} s simulated) took {rep['wall_s']:.1f} s wall and "
+            f"{rep['cpu_s']:.1f} s CPU with {rep['workers']} workers against a floor of "
+            f"{rep['floor_s']:.1f} s ({rep['floor_cpu_s']:.1f} s CPU).")
+    lines.append(
+        f"The sweep ({sw['points']} points on {sw['workers']} workers, "
+        f"{sw['sim_s']:.0f} s simulated) took {sw['wall_s']:.1f} s wall and "
+        f"{sw['cpu_s']:.1f} s CPU against a floor of {sw['floor_s']:.2f} s; its points "
+        f"alone {sw['points_wall_s']:.1f} s ({sw['points_vs_floor']:.2f} times the floor), "
+        f"the supervised pool {sw['pool_ms_per_task']:.2f} ms a task.")
+    return [" ".join(lines), ""]
 
 
 def performance_markdown(res: dict[str, Any], command: str) -> str:
@@ -228,13 +253,14 @@ def performance_markdown(res: dict[str, Any], command: str) -> str:
               f"{loop['substeps']} physics substeps in {loop['closed_loop_wall_s']:.3f} s; "
               f"bare `mj_step` for the same {loop['periods'] * loop['substeps']} substeps took "
               f"{loop['mj_step_wall_s']:.3f} s.", "",
-              f"The native closed loop (`pamsim fmu build --native`; the C DFISMC core and the "
+              f"The native closed loop (built on first use; the C DFISMC core and the "
               f"C rig around `mj_step`, one call per run) ran the same "
               f"{res['details']['native_loop']['periods']} periods in "
               f"{res['details']['native_loop']['native_loop_wall_s'] * 1e3:.1f} ms, beside one "
               f"`mj_step(m, d, nstep)` call for the same substeps in "
               f"{res['details']['native_loop']['mj_step_wall_s'] * 1e3:.1f} ms (both in C; "
               f"medians of alternating runs).", ""]
+    lines += _floors_text(res)
     notes = importlib.resources.files("pamsim.benchmarks").joinpath("NOTES.md")
     if notes.is_file():
         lines += [notes.read_text().strip(), ""]
