@@ -160,11 +160,11 @@ def _check_run(controller, io, n_steps: int, warmup_steps: int, p0_mpa, p_max_mp
     if not 0 <= warmup_steps < n_steps:
         raise ConfigError(f"warmup_steps must be in [0, n_steps={n_steps}), got {warmup_steps!r}")
     if p0_mpa is None:
-        p0_mpa = getattr(io, "p0_mpa", P0_MPA)
+        p0_mpa = io.p0_mpa
     if p_max_mpa is None:
-        p_max_mpa = getattr(io, "p_max_mpa", P_MAX_MPA)
+        p_max_mpa = io.p_max_mpa
     split(0.0, p0_mpa, p_max_mpa)  # P0 and the range checked once, not every period
-    write_u = getattr(io, "write_differential", None)
+    write_u = io.write_differential
     if write_u is not None and (p0_mpa, p_max_mpa) != (io.p0_mpa, io.p_max_mpa):
         raise ConfigError(f"this actuator splits eq. 3 itself with P0 = {io.p0_mpa!r} MPa and "
                           f"range {io.p_max_mpa!r} MPa; the loop's are {p0_mpa!r}, "
@@ -225,7 +225,7 @@ def run_loop(controller: Controller, io: ActuatorIO, reference: Trajectory, n_st
     controller, io = as_controller(controller), as_actuator(io)
     eq3, ref, head, run_meta = _prepare(controller, io, reference, n_steps, warmup_steps,
                                         p0_mpa, p_max_mpa, meta)
-    extra_fn = getattr(io, "extra", None) if record_extra else None
+    extra_fn = io.extra if record_extra else None
     return _record(controller, io, ref, n_steps, eq3, extra_fn, on_step, head, run_meta)
 
 
@@ -296,7 +296,7 @@ def _periods(controller, io, ref, n_steps: int, eq3, rows: list, extras: list, e
                     raise NonFiniteOutput(controller, k, ts, y, ref_list[k + preview],
                                           u) from None
                 u = float(u)  # a numpy scalar or a 0-d array: recorded as its value
-            info = getattr(controller, "last", None)
+            info = controller.last
             if info is not None:
                 append((y, u, p_a, p_p, info.e_k, info.S_k, info.p_hat_k))
             else:
