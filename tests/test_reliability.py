@@ -156,12 +156,18 @@ def test_a_sweep_survives_points_that_crash_exit_or_hang(tmp_path):
     assert rc == 1 and "2 to run" in err and "2 points run, 2 reused" in err, err
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_signals_while_loading_and_while_running_end_in_one_line(tmp_path):
     def started(args, *, importtime=False):
         flags = ["-X", "importtime"] if importtime else []
+        # Ctrl-C as a terminal gives it: a test run in the background (where SIGINT is
+        # ignored and a child inherits that) must not leave the command deaf to it
         proc = subprocess.Popen([sys.executable, *flags, "-m", "pamsim", *map(str, args)],
                                 cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+                                text=True, preexec_fn=_default_sigint)
         # a small pipe: the process cannot run more than a page of output ahead of the
         # line read here, so "numpy was imported" means it is still loading
         fcntl.fcntl(proc.stderr.fileno(), fcntl.F_SETPIPE_SZ, 4096)
