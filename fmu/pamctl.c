@@ -504,7 +504,7 @@ static void deadtime_predict(pamctl *c, double base, const double tails[3], doub
 static void delay_commit(pamctl *c, double u)
 {
     const pamctl_params *m = &c->p;
-    double ym_next = -m->a1 * c->ym - m->a2 * c->ym1 + m->b1 * u + m->b2 * c->u1;
+    double ym_next = pamctl_model_next(m->a1, m->a2, m->b1, m->b2, c->ym, c->ym1, u, c->u1);
     c->ym1 = c->ym;
     c->ym = ym_next;
     c->u1 = u;
@@ -628,6 +628,12 @@ static void deadtime_measure(pamctl *c, double y, double *y_now, double *a, doub
 }
 
 /* ----------------------------------------------------------------- step -- */
+
+double pamctl_model_next(double a1, double a2, double b1, double b2, double y, double y1,
+                         double u, double u1)
+{
+    return -a1 * y - a2 * y1 + b1 * u + b2 * u1;
+}
 
 void pamctl_split(double dp, double p0, double p_max, double *p_a, double *p_p)
 {

@@ -180,6 +180,11 @@ void pamctl_initial_out(const pamctl_params *p, pamctl_out *out);
 /* Release the buffers (safe on a zeroed or already freed controller). */
 void pamctl_free(pamctl *c);
 
+/* Eq. 4, one sample of the SOPDT model: y_(k+1) = -a1 y_k - a2 y_(k-1) + b1 u_k
+ * + b2 u_(k-1) (the delay-free copy the observers and PI-Smith carry). */
+double pamctl_model_next(double a1, double a2, double b1, double b2, double y, double y1,
+                         double u, double u1);
+
 /* Eq. 3: P_A = P0 - dP, P_P = P0 + dP, each clipped to [0, p_max]. */
 void pamctl_split(double dp, double p0, double p_max, double *p_a, double *p_p);
 

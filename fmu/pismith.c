@@ -79,7 +79,8 @@ void pismith_free(pismith *c)
 static void model_commit(pismith *c, double u)
 {
     const pismith_params *m = &c->p;
-    double ym_next = -m->a1 * c->now - m->a2 * c->before + m->b1 * u + m->b2 * c->u1;
+    double ym_next = pamctl_model_next(m->a1, m->a2, m->b1, m->b2, c->now, c->before, u,
+                                       c->u1);
     c->before = c->now;
     c->now = ym_next;
     c->u1 = u;

@@ -8,13 +8,13 @@ pilaw.py beside it. FMI 3 goes through the map with pamsim's own DSMC.fmu.
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from pilaw_helpers import stage_pilaw, zip_tree
 
 from controllers import PAPER_MODEL
 from pamsim.cli import main
@@ -27,33 +27,17 @@ PYLAW = f"python:{SRC / 'pilaw.py'}:PILaw"
 MAP = "y=angle_meas,ref=angle_target,u=dp_cmd"
 
 
-def _zip(folder: Path, path: Path) -> Path:
-    with zipfile.ZipFile(path, "w") as zf:
-        for f in sorted(folder.rglob("*")):
-            if f.is_file():
-                zf.write(f, f.relative_to(folder).as_posix())
-    return path
-
-
 @pytest.fixture(scope="module")
 def pilaw(tmp_path_factory):
     """PILaw.fmu, compiled from pilaw.c with the warnings pamsim's own C must avoid."""
-    import fmpy
-
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
     root = tmp_path_factory.mktemp("pilaw")
-    tree = root / "tree"
-    (tree / "binaries" / "linux64").mkdir(parents=True)
-    shutil.copy(SRC / "modelDescription.xml", tree)
-    headers = Path(fmpy.__file__).parent / "c-code"
+    tree, cc, headers = stage_pilaw(root)
     out = subprocess.run([cc, "-shared", "-fPIC", "-std=c99", "-O2", "-Wall", "-Wextra",
                           "-ffp-contract=off", "-I", str(headers), str(SRC / "pilaw.c"), "-o",
                           str(tree / "binaries" / "linux64" / "PILaw.so")],
                          capture_output=True, text=True)
     assert out.returncode == 0 and out.stderr == "", out.stderr
-    return _zip(tree, root / "PILaw.fmu")
+    return zip_tree(tree, root / "PILaw.fmu")
 
 
 def _variant(pilaw: Path, tmp_path: Path, name: str, edit=None, drop=None) -> Path:
@@ -66,7 +50,7 @@ def _variant(pilaw: Path, tmp_path: Path, name: str, edit=None, drop=None) -> Pa
         md.write_text(edit(md.read_text()))
     if drop is not None:
         (tree / drop).unlink()
-    return _zip(tree, tmp_path / f"{name}.fmu")
+    return zip_tree(tree, tmp_path / f"{name}.fmu")
 
 
 @pytest.mark.fmu

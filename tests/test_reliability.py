@@ -16,12 +16,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 from cli_helpers import children, no_traceback, pamsim, run_here, wait_for
+from pilaw_helpers import stage_pilaw, zip_tree
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
@@ -34,16 +34,9 @@ MAP = "y=angle_meas,ref=angle_target,u=dp_cmd"
 @pytest.fixture(scope="module")
 def faulty_fmu(tmp_path_factory):
     """PILaw.fmu whose doStep misbehaves at its 20th call as $PAMSIM_TEST_FAULT says."""
-    import fmpy
-
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
     root = tmp_path_factory.mktemp("faulty")
-    tree = root / "tree"
-    (tree / "binaries" / "linux64").mkdir(parents=True)
-    shutil.copy(DATA / "pilaw_fmu" / "modelDescription.xml", tree)
-    flags = ["-fPIC", "-std=c99", "-O1", "-I", str(Path(fmpy.__file__).parent / "c-code")]
+    tree, cc, headers = stage_pilaw(root)
+    flags = ["-fPIC", "-std=c99", "-O1", "-I", str(headers)]
     objcopy = shutil.which("objcopy")
     if objcopy is None:
         pytest.skip("no objcopy")
@@ -55,12 +48,7 @@ def faulty_fmu(tmp_path_factory):
                  str(tree / "binaries" / "linux64" / "PILaw.so")]):
         out = subprocess.run(cmd, capture_output=True, text=True)
         assert out.returncode == 0, out.stderr
-    path = root / "Faulty.fmu"
-    with zipfile.ZipFile(path, "w") as zf:
-        for f in sorted(tree.rglob("*")):
-            if f.is_file():
-                zf.write(f, f.relative_to(tree).as_posix())
-    return path
+    return zip_tree(tree, root / "Faulty.fmu")
 
 
 def _partial(csv: Path, periods: int, *words) -> None:
