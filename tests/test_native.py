@@ -182,6 +182,36 @@ def test_the_native_loop_is_built_on_first_use_said_once(tmp_path, monkeypatch):
         native.native_library.cache_clear()
 
 
+_BUILD_AT_ONCE = """
+import sys, warnings
+from pamsim.fmi.native import native_library
+with warnings.catch_warnings(record=True) as said:
+    warnings.simplefilter("always")
+    ok = native_library() is not None
+print(ok, sum(str(w.message).startswith("built the native loop") for w in said))
+"""
+
+
+def test_two_processes_building_at_once_build_it_once_and_say_it_once(tmp_path):
+    """Two commands started together on a fresh cache (two test workers, two shells):
+    one compiles, the other waits for it and says nothing."""
+    import subprocess
+    import sys
+
+    from conftest import have_cc
+
+    if not have_cc():
+        pytest.skip("no C compiler")
+    env = {**os.environ, "PAMSIM_CACHE_DIR": str(tmp_path)}
+    procs = [subprocess.Popen([sys.executable, "-c", _BUILD_AT_ONCE], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for _ in range(2)]
+    outs = [proc.communicate(timeout=120) for proc in procs]
+    assert all(proc.returncode == 0 for proc in procs), outs
+    said = sorted(out.split() for out, _ in outs)
+    assert said == [["True", "0"], ["True", "1"]], outs
+
+
 def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native, monkeypatch):
     from pamsim.studies import reproduce
     from pamsim.sweeps import runner

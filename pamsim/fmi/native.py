@@ -215,13 +215,16 @@ def native_library():
         return None
     if not _verified(path):
         fresh = not path.is_file()
+        compiled: list = []  # empty: another process built it while this one waited
         try:
             wall0 = time.perf_counter()
-            build_native()
+            build_native(compiled)
         except (FMUBuildError, OSError, ConfigError) as exc:
             say_fallback(f"the native loop could not be built into {path} ({_one_line(exc)})")
             return None
-        if fresh:
+        if not compiled:
+            pass
+        elif fresh:
             warnings.warn(f"built the native loop into {path} in "
                           f"{time.perf_counter() - wall0:.1f} s (once for these sources; "
                           f"the built-in laws run in C)", NativeBuilt, stacklevel=2)
