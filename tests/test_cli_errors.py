@@ -443,6 +443,7 @@ def test_resources_are_bounded_before_any_work_starts(tmp_path, good_fmu):
         (["sweep", spec, "--workers", "10000"], 2, ["--workers 10000", "per core"]),
         (["reproduce", "--workers", "10000"], 2, ["--workers 10000", "per core"]),
         (["identify", "--plant", "linear", "--workers", "10000"], 2, ["per core"]),
+        (["validate", "--workers", "10000"], 2, ["--workers 10000", "per core"]),
         ([*run, "fmu:abs.fmu"], 2, ["member named '/etc/evil'", "outside its folder"]),
         ([*run, "fmu:back.fmu"], 2, [repr("resources\\evil.txt"), "backslash"]),
         ([*run, "fmu:dots.fmu"], 2, ["'resources/../../evil.txt'"]),

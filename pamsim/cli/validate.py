@@ -19,8 +19,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..checks import IMAGE_SUFFIXES, output_file
-from ..errors import ConfigError
+from ..checks import IMAGE_SUFFIXES, check_workers, output_file
 from ..plant.capacity import check_load
 from ..studies import validate as study
 from .common import add_plant_params_arg, plant_params, print_json
@@ -42,8 +41,7 @@ def _print(doc) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args.workers)
     if args.png is not None:
         output_file(args.png, "--png", suffixes=IMAGE_SUFFIXES)
     params = plant_params(args)
