@@ -16,17 +16,17 @@ only, except the ranking, which compares the two laws row by row as the paper di
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from .. import paper_data
+from ..fmi.native import native_library
 from ..laws import table3_gains
 from ..plant.params import PlantParams
 from ..plotting import margins, plain_log_axis, save, subplots
 from ..trajectories import SCENARIOS
+from ..workers import WorkerPool
 from .track import LOADS_KG, TrackSpec, design_model, track
 
 __all__ = ["validate", "run_cells", "calibration_rmste", "targets", "markdown", "plot",
@@ -187,7 +187,9 @@ def validate(params: PlantParams | None = None, *, engine: str = "auto",
     (24, 6)
     """
     if map_fn is None and workers > 1:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool:
+        if engine != "python":
+            native_library()  # built (and said) once here, before the workers fork
+        with WorkerPool(workers) as pool:  # ends its workers however the command ends
             return validate(params, engine=engine, map_fn=pool.map, png=png)
     doc = _document(params, engine, map_fn or map)
     if png is not None:
