@@ -1,17 +1,21 @@
 /*
- * The rig model of PAMRig.fmu: the pamfmu_model_* hooks of instance.h over MuJoCo and
- * the rig's own terms (pamrig.c).
+ * The rig model of PAMRig.fmu: the pamfmu_model_* hooks of instance.h over MuJoCo, the
+ * rig's plugins (mjcf/plugin/pam.c, compiled into this binary) and the host side
+ * (pamrig.c).
  *
- * ExitInitializationMode loads the compiled model from resources/ (written at build
- * time by pamsim.plant.build_model, so the model is the Python plant's, edit for
- * edit), gives the load body the mass load_kg, and resets the rig. Each instance has
- * its own mjModel and mjData: the rig writes model fields (the valves' time constants,
- * the spring's tangent) once per period. config.h (generated from the rig's variable
- * table) maps the variables onto pamrig_config and the outputs, and checks every plant
- * parameter against the bounds of PlantParams and against the compiled model.
+ * ExitInitializationMode registers pamsim's MuJoCo plugins (unless the process has
+ * them already, a Python host that loaded pamsim's plugin library), loads the compiled
+ * model from resources/ (written at build time by pamsim.plant.build_model, so the
+ * model is the Python plant's, edit for edit), binds its plugin instances to the
+ * plugins' slots in this process, gives the load body the mass load_kg, and resets the
+ * rig. Each instance has its own mjModel and mjData (the load is written into the
+ * model). config.h (generated from the rig's variable table) maps the variables onto
+ * pamrig_config and the outputs, and checks every plant parameter against the bounds of
+ * PlantParams and against the compiled model.
  */
 #define PAMFMU_MODEL_IMPLEMENTATION
 #include "instance.h"
+#include "pam.h"
 #include "pamrig.h"
 
 #include <math.h>
@@ -42,21 +46,6 @@ void pamfmu_model_idle_outputs(pamfmu *inst)
     pamfmu_load_config(inst->real, inst->ints, &cfg);
     pamrig_idle_state(&cfg, inst->real[VR_theta0], state);
     pamfmu_store_outputs(inst->real[VR_theta0], state, inst->real);
-}
-
-/* PlantParams.__post_init__'s rule across fields that the generated checks do not
- * cover: the slip elements' shares sum to 1. */
-static int check_shares(pamfmu *inst, const pamrig_config *cfg)
-{
-    double sum = 0.0;
-    int i;
-    for (i = 0; i < cfg->plant.n_hysteresis_weights; i++) sum += cfg->plant.hysteresis_weights[i];
-    if (!(fabs(sum - 1.0) <= 1e-9 * (fabs(sum) > 1.0 ? fabs(sum) : 1.0))) {
-        PAMFMU_LOG_ERROR(inst, "invalid parameters: hysteresis_weights are shares of the slip "
-                         "force and must sum to 1, got a sum of %.17g", sum);
-        return 0;
-    }
-    return 1;
 }
 
 /* The load: the model was compiled with PAMRIG_REF_LOAD_KG at the load site; its mass and
@@ -173,6 +162,60 @@ static int load_mujoco(pamfmu *inst)
 }
 #endif
 
+/* The compiled model with its plugin instances bound to this process's slots.
+ *
+ * A model file stores each plugin instance as the slot its plugin had in the process
+ * that saved it, and mj_loadModel refuses slots that do not fit this process. The build
+ * saved marks there (pamsim.fmi.rig_description.save_model) and says where they are and
+ * which plugin each instance is; the file is read, the marks replaced by this
+ * process's slots of pamsim.muscle and pamsim.joint, and the model loaded from memory. */
+static mjModel *load_model(pamfmu *inst, const char *path)
+{
+    static const int roles[] = PAMRIG_PLUGIN_ROLES;
+    int slots[2] = {-1, -1}, i;
+    long size;
+    unsigned char *buf;
+    mjModel *m = NULL;
+    mjVFS vfs;
+    FILE *f;
+    if (pamsim_register_plugins() != 0
+        || !mjp_getPlugin(PAMSIM_MUSCLE_PLUGIN, &slots[0])
+        || !mjp_getPlugin(PAMSIM_JOINT_PLUGIN, &slots[1])) {
+        PAMFMU_LOG_ERROR(inst, "pamsim's MuJoCo plugins could not be registered (MuJoCo %s "
+                         "running, the FMU was built for %s)", mj_versionString(),
+                         PAMRIG_MUJOCO_VERSION);
+        return NULL;
+    }
+    f = fopen(path, "rb");
+    if (f == NULL || fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0
+        || fseek(f, 0, SEEK_SET) != 0) {
+        if (f != NULL) fclose(f);
+        PAMFMU_LOG_ERROR(inst, "cannot read the compiled rig model %s", path);
+        return NULL;
+    }
+    buf = (unsigned char *)inst->alloc((size_t)size + 1, 1);
+    if (buf == NULL || size > 0x7fffffffL
+        || size < PAMRIG_PLUGIN_OFFSET + 4L * PAMRIG_N_PLUGIN
+        || fread(buf, 1, (size_t)size, f) != (size_t)size) {
+        fclose(f);
+        if (buf != NULL) inst->release(buf);
+        PAMFMU_LOG_ERROR(inst, "cannot read the compiled rig model %s (%ld bytes)", path, size);
+        return NULL;
+    }
+    fclose(f);
+    for (i = 0; i < PAMRIG_N_PLUGIN; i++) {
+        int slot = slots[roles[i]];
+        memcpy(buf + PAMRIG_PLUGIN_OFFSET + 4 * i, &slot, sizeof(int));
+    }
+    mj_defaultVFS(&vfs);
+    if (mj_addBufferVFS(&vfs, PAMRIG_MODEL_FILE, buf, (int)size) == 0) {
+        m = mj_loadModel(PAMRIG_MODEL_FILE, &vfs);
+    }
+    mj_deleteVFS(&vfs);
+    inst->release(buf);
+    return m;
+}
+
 static rig_run *load_run(pamfmu *inst, double load_kg)
 {
     char path[4096];
@@ -195,7 +238,7 @@ static rig_run *load_run(pamfmu *inst, double load_kg)
     }
     quiet_begin();
     last_warning[0] = '\0';
-    run->m = mj_loadModel(path, NULL);
+    run->m = load_model(inst, path);
     run->d = run->m != NULL ? mj_makeData(run->m) : NULL;
     if (run->d == NULL) {
         PAMFMU_LOG_ERROR(inst, "cannot load the compiled rig model %s (MuJoCo %s%s%s)", path,
@@ -224,7 +267,6 @@ pamfmu_status pamfmu_model_start(pamfmu *inst)
         PAMFMU_LOG_ERROR(inst, "invalid parameters: %s", msg);
         return PAMFMU_ERROR;
     }
-    if (!check_shares(inst, &cfg)) return PAMFMU_ERROR;
     if (!(isfinite(load_kg) && load_kg >= 0.0)) {
         PAMFMU_LOG_ERROR(inst, "invalid parameters: load_kg must be a mass >= 0 kg, got %.17g",
                          load_kg);

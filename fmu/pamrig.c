@@ -1,19 +1,15 @@
 /*
- * pamrig: the rig's terms beside MuJoCo, step for step as pamsim.plant.Plant (see
- * pamrig.h). Every expression keeps the operand order of the Python reference so that
- * the two agree to rounding; comments name the Python method each block mirrors.
- * Build without -ffast-math and with -ffp-contract=off (no fused multiply-add).
- *
- * To add a per-period term of the Python plant: give it its lines in
- * python_forces() (Plant._apply_python_forces) and its constants in pamrig_init()
- * (Plant.__init__); its parameters are already in pamrig_plant_params under their
- * PlantParams names. The equality tests fail until the mirror is there.
+ * pamrig: the rig's host side around mj_step, step for step as pamsim.plant.Plant (see
+ * pamrig.h). The physics is the model's: its plugins (mjcf/plugin/pam.c) run inside
+ * mj_step. Build without -ffast-math and with -ffp-contract=off.
  */
 #include "pamrig.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+
+#include "pam.h"
 
 /* MuJoCo's warnings by mjtWarning index, as pamsim.plant.Plant names them. */
 static const char *const WARNING_NAMES[mjNWARNING] = {
@@ -86,9 +82,7 @@ static double gauss(pamrig *r)
 void pamrig_free(pamrig *r)
 {
     if (r == NULL || r->release == NULL) return;
-    if (r->cmds != NULL) r->release(r->cmds);
     if (r->history != NULL) r->release(r->history);
-    r->cmds = NULL;
     r->history = NULL;
 }
 
@@ -118,90 +112,15 @@ static int check_config(const pamrig_config *cfg, const mjModel *m, char *msg, s
         SAY(msg, len, "adc_bits must be in [1, %d], got %d", PAMRIG_MAX_ADC_BITS, p->adc_bits);
         return PAMRIG_EPARAM;
     }
-    if (p->n_hysteresis_weights < 1 || p->n_hysteresis_weights > PAMRIG_MAX_ELEMENTS
-        || p->n_hysteresis_preslip_m != p->n_hysteresis_weights) {
-        SAY(msg, len, "hysteresis_weights (%d) and hysteresis_preslip_m (%d) must have one "
-            "entry per element, at most %d", p->n_hysteresis_weights,
-            p->n_hysteresis_preslip_m, PAMRIG_MAX_ELEMENTS);
-        return PAMRIG_EPARAM;
-    }
-    return PAMRIG_OK;
-}
-
-/* Plant.__init__: the delay in physics steps as MuJoCo's zero-order-held history applies
- * it, whole control periods and the physics steps of the period before it arrives */
-static int split_delay(pamrig *r, double delay, double dt, char *msg, size_t len)
-{
-    double n_delay = floor(delay / dt + 0.5), diff = fabs(n_delay * dt - delay);
-    double scale = fabs(n_delay * dt) > fabs(delay) ? fabs(n_delay * dt) : fabs(delay);
-    if (!(diff <= 1e-9 * scale || diff <= 1e-12)) {
-        SAY(msg, len, "transport_delay_s=%.17g s is not a whole number of physics steps of "
-            "%.17g s", delay, dt);
-        return PAMRIG_EPARAM;
-    }
-    r->delay_whole = (long)n_delay / r->nsub;
-    r->delay_first = (int)((long)n_delay % r->nsub);
-    return PAMRIG_OK;
-}
-
-/* Plant.__init__, PlantParams.slip_per_pa and MaxwellSlip.__init__: the terms a step
- * reads, derived once from the configuration */
-static int derive_terms(pamrig *r, char *msg, size_t len)
-{
-    const pamrig_plant_params *p = &r->cfg.plant;
-    const pamrig_force *f = &r->cfg.force;
-    int i;
-    r->nsub = (int)floor(r->cfg.ts / r->m->opt.timestep + 0.5);
-    r->radius = p->pulley_radius_m;
-    r->b_per_pa = p->muscle_damping_ns_per_m_mpa / PAMRIG_MPA;
-    r->slip_per_pa = p->hysteresis_frac * p->hysteresis_scale * f->area_m2;
-    r->k_ret = p->return_stiffness_nm_per_rad;
-    r->linear_spring = isinf(p->return_saturation_deg);
-    r->theta_sat = r->linear_spring ? 0.0 : p->return_saturation_deg * PAMRIG_DEG;
-    r->k_lin = p->return_linear_share * r->k_ret;
-    r->k_sat = r->k_ret - r->k_lin;
-    r->tanh_f = p->tanh_friction_nm;
-    r->c_visc = p->joint_damping_nms_per_rad;
-    r->tanh_inv_w = 1.0 / p->tanh_friction_rate_rad_s;
-    r->tau[0] = p->valve_tau_fill_s;
-    r->tau[1] = p->valve_tau_exhaust_s;
-    r->delay_periods = p->transport_delay_s / r->cfg.ts;
-    r->ring = (long)ceil(r->delay_periods) + 2;
-    if (r->ring < 2) r->ring = 2;
-    r->v_per_deg = p->pot_excitation_v / p->pot_travel_deg;
-    r->lsb = 2.0 * p->adc_range_v / ldexp(1.0, p->adc_bits);
-    r->code_max = (1LL << (p->adc_bits - 1)) - 1;
-    r->v_mid = 0.5 * p->pot_excitation_v;
-    r->n_slip = p->n_hysteresis_weights;
-    for (i = 0; i < r->n_slip; i++) {
-        r->w[i] = p->hysteresis_weights[i];
-        r->inv_delta[i] = 1.0 / p->hysteresis_preslip_m[i];
-    }
-    return split_delay(r, p->transport_delay_s, r->m->opt.timestep, msg, len);
-}
-
-/* the command ring of the dead time and a buffer as long as MuJoCo's longest history */
-static int allocate(pamrig *r, char *msg, size_t len)
-{
-    long n_hist = 1;
-    int i;
-    for (i = 0; i < r->m->nu; i++) {
-        if (r->m->actuator_history[2 * i] > n_hist) n_hist = r->m->actuator_history[2 * i];
-    }
-    r->cmds = (double *)r->alloc((size_t)(2 * r->ring), sizeof(double));
-    r->history = (double *)r->alloc((size_t)n_hist, sizeof(double));
-    if (r->cmds == NULL || r->history == NULL) {
-        pamrig_free(r);
-        SAY(msg, len, "out of memory for the command ring (%ld periods)", r->ring);
-        return PAMRIG_ENOMEM;
-    }
     return PAMRIG_OK;
 }
 
 int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
                 pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t len)
 {
-    int rc;
+    const pamrig_plant_params *p;
+    long n_hist = 1;
+    int i, rc;
     memset(r, 0, sizeof(*r));
     if (cfg == NULL || m == NULL || d == NULL || alloc == NULL || release == NULL) {
         SAY(msg, len, "pamrig_init needs a configuration, a model, its data and an allocator");
@@ -214,9 +133,20 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
     r->d = d;
     r->alloc = alloc;
     r->release = release;
-    rc = derive_terms(r, msg, len);
-    if (rc == PAMRIG_OK) rc = allocate(r, msg, len);
-    if (rc != PAMRIG_OK) return rc;
+    p = &r->cfg.plant;
+    r->nsub = (int)floor(cfg->ts / m->opt.timestep + 0.5);
+    r->v_per_deg = p->pot_excitation_v / p->pot_travel_deg;
+    r->lsb = 2.0 * p->adc_range_v / ldexp(1.0, p->adc_bits);
+    r->code_max = (1LL << (p->adc_bits - 1)) - 1;
+    r->v_mid = 0.5 * p->pot_excitation_v;
+    for (i = 0; i < m->nu; i++) {
+        if (m->actuator_history[2 * i] > n_hist) n_hist = m->actuator_history[2 * i];
+    }
+    r->history = (double *)alloc((size_t)n_hist, sizeof(double));
+    if (r->history == NULL) {
+        SAY(msg, len, "out of memory for the command history (%ld samples)", n_hist);
+        return PAMRIG_ENOMEM;
+    }
     r->failed = 1;  /* until the first reset */
     return PAMRIG_OK;
 }
@@ -226,124 +156,6 @@ void pamrig_use_noise(pamrig *r, const double *noise, size_t n)
     r->noise = noise;
     r->n_noise = noise != NULL ? n : 0;
     r->noise_i = 0;
-}
-
-/* ------------------------------------------------------------- the terms -- */
-
-/* MaxwellSlip.update: advance muscle i by a length change dy [m]; sum w_i z_i */
-static double slip_update(pamrig *r, int muscle, double dy)
-{
-    double *z = r->z[muscle];
-    double wz = 0.0;
-    int i;
-    for (i = 0; i < r->n_slip; i++) {
-        double zi = z[i] + dy * r->inv_delta[i];
-        if (zi > 1.0) {
-            zi = 1.0;
-        } else if (zi < -1.0) {
-            zi = -1.0;
-        }
-        z[i] = zi;
-        wz += r->w[i] * zi;
-    }
-    r->wz[muscle] = wz;
-    return wz;
-}
-
-/* ForceCoeffs.k_of: k(P) [-] */
-static double k_of(const pamrig_force *f, double p_pa)
-{
-    if (f->k_rise == 0.0) return f->k;
-    return f->k + f->k_rise * exp(-p_pa / f->k_pressure_pa);
-}
-
-/* ForceCoeffs.c: c(y, P) [-] */
-static double c_of(const pamrig_force *f, double y_m, double p_pa)
-{
-    double s = 1.0 - k_of(f, p_pa) * (f->y0_m - y_m) / f->y0_m;
-    return f->a * s * s - f->b;
-}
-
-/* ForceCoeffs.tangent: c, dc/dy [1/m] and dc/dP [1/Pa] in one pass */
-static void tangent(const pamrig_force *f, double y_m, double p_pa, double *c, double *dc,
-                    double *cp)
-{
-    double eps = (f->y0_m - y_m) / f->y0_m;
-    double k, dk, s;
-    if (f->k_rise == 0.0) {
-        k = f->k;
-        dk = 0.0;
-    } else {
-        double decay = exp(-p_pa / f->k_pressure_pa);
-        k = f->k + f->k_rise * decay;
-        dk = f->k_rise * decay / f->k_pressure_pa;
-    }
-    s = 1.0 - k * eps;
-    *c = f->a * s * s - f->b;
-    *dc = 2.0 * f->a * k * s / f->y0_m;
-    *cp = 2.0 * f->a * s * eps * dk;
-}
-
-/* Plant._set_gain: actuator i's affine gain and bias, the tangent of the tension
- * A0 P c(y, P) in length and pressure at (y_m, p_pa), the slip elements' tension per
- * pascal and the muscle's damping */
-static void set_gain(pamrig *r, int i, double y_m, double p_pa, double slip)
-{
-    const pamrig_force *f = &r->cfg.force;
-    double *g = &r->m->actuator_gainprm[i * mjNGAIN];
-    double *h = &r->m->actuator_biasprm[i * mjNBIAS];
-    double c, dc, cp;
-    tangent(f, y_m, p_pa, &c, &dc, &cp);
-    g[0] = -f->area_m2 * (c + cp * p_pa - dc * (y_m + r->cable[i])) - slip;
-    g[1] = -f->area_m2 * dc;
-    g[2] = -r->b_per_pa;
-    h[0] = f->area_m2 * cp * p_pa * p_pa;
-}
-
-/* Plant._apply_python_forces: the muscles' gains, the spring's saturation and the
- * friction held over the coming period (qfrc_applied), the spring's and the friction's
- * tangents; plus the external torque. */
-static void python_forces(pamrig *r, const double act[2])
-{
-    mjModel *m = r->m;
-    mjData *d = r->d;
-    const pamrig_force *f = &r->cfg.force;
-    double theta = d->qpos[0];
-    double r_theta = r->radius * theta;
-    double pa = act[0], pp = act[1];
-    /* eq. 1 (see Plant.muscle_lengths); tension, braid friction and damping in the gain */
-    double dya = r_theta, dyp = -r_theta;
-    double tau, c_joint;
-    set_gain(r, 0, f->yn_m + dya, pa, slip_update(r, 0, dya - r->y_prev[0]) * r->slip_per_pa);
-    set_gain(r, 1, f->yn_m + dyp, pp, slip_update(r, 1, dyp - r->y_prev[1]) * r->slip_per_pa);
-    r->y_prev[0] = dya;
-    r->y_prev[1] = dyp;
-    tau = 0.0;
-    /* return spring: native tangent stiffness about theta_k plus the constant offset */
-    if (r->linear_spring) {
-        m->jnt_stiffness[0] = r->k_ret;
-        m->qpos_spring[0] = 0.0;
-    } else {
-        double x = theta / r->theta_sat;
-        double c = cosh(x);
-        m->jnt_stiffness[0] = r->k_lin + r->k_sat / (c * c);
-        m->qpos_spring[0] = theta;
-        tau -= r->k_lin * theta + r->k_sat * r->theta_sat * tanh(x);
-    }
-    /* joint damping: the viscous part; with the regularised friction F tanh(omega /
-     * omega_s) its tangent at the current velocity is added (integrated implicitly, like
-     * the spring's tangent stiffness) and the constant remainder held in qfrc_applied */
-    c_joint = r->c_visc;
-    if (r->tanh_f != 0.0) {
-        double w = d->qvel[0];
-        double x = w * r->tanh_inv_w;
-        double c = cosh(x);
-        double c_tan = r->tanh_f * r->tanh_inv_w / (c * c);
-        c_joint += c_tan;
-        tau -= r->tanh_f * tanh(x) - c_tan * w;
-    }
-    m->dof_damping[0] = c_joint;
-    d->qfrc_applied[0] = tau + r->tau_ext;
 }
 
 /* Plant.measure: the potentiometer through the DAQ's ADC [deg] */
@@ -373,9 +185,9 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
 {
     mjModel *m = r->m;
     mjData *d = r->d;
-    double lo, hi, p0, act[2];
+    double lo, hi, p0;
     long i, j;
-    if (r->cmds == NULL) return PAMRIG_ESTATE;
+    if (r->history == NULL) return PAMRIG_ESTATE;
     lo = m->jnt_range[0] / PAMRIG_DEG;
     hi = m->jnt_range[1] / PAMRIG_DEG;
     if (!(lo <= theta0_deg && theta0_deg <= hi)) {
@@ -383,33 +195,20 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
             theta0_deg);
         return PAMRIG_EPARAM;
     }
+    /* the Python plant's _rest: at rest, both muscles and their history at P0 */
     mj_resetData(m, d);
     p0 = r->cfg.p0_mpa * PAMRIG_MPA;
     d->qpos[0] = theta0_deg * PAMRIG_DEG;
     for (i = 0; i < m->nu; i++) d->ctrl[i] = p0;
     for (i = 0; i < m->na; i++) d->act[i] = p0;
-    for (i = 0; i < 2; i++) {
+    for (i = 0; i < m->nu; i++) {
         long n = m->actuator_history[2 * i];
         if (n) {
             for (j = 0; j < n; j++) r->history[j] = p0;
             mj_initCtrlHistory(m, d, (int)i, NULL, r->history);
         }
-        m->actuator_dynprm[i * mjNDYN] = r->tau[0];
-        r->dyn_state[i] = 0;
     }
-    r->tau_ext = 0.0;
     mj_forward(m, d);
-    r->y_prev[0] = r->radius * d->qpos[0];  /* length changes from y_N (eq. 1) */
-    r->y_prev[1] = -r->y_prev[0];
-    /* the tendons follow eq. 1 exactly: the cable is tendon length less muscle length */
-    r->cable[0] = d->ten_length[0] - (r->cfg.force.yn_m + r->y_prev[0]);
-    r->cable[1] = d->ten_length[1] - (r->cfg.force.yn_m - r->y_prev[0]);
-    memset(r->z, 0, sizeof(r->z));
-    r->wz[0] = r->wz[1] = 0.0;
-    act[0] = d->act[0];
-    act[1] = d->act[1];
-    python_forces(r, act);
-    for (i = 0; i < 2 * r->ring; i++) r->cmds[i] = r->cfg.p0_mpa;
     r->cmd[0] = r->cmd[1] = r->cfg.p0_mpa;
     r->k = 0;
     r->failed = 0;
@@ -423,7 +222,7 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
 static int check_step(pamrig *r, double p_a, double p_p, double tau_ext, char *msg, size_t len)
 {
     double p_max = r->cfg.plant.p_max_mpa;
-    if (r->failed || r->cmds == NULL) {
+    if (r->failed || r->history == NULL) {
         SAY(msg, len, "the run has failed or was never reset; reset it first");
         return PAMRIG_ESTATE;
     }
@@ -461,60 +260,20 @@ static int check_physics(pamrig *r, char *msg, size_t len)
     return PAMRIG_OK;
 }
 
-/* Plant._step_part: n physics steps with the valves driven towards cmd [MPa] */
-static void step_part(pamrig *r, int n, const double cmd[2])
-{
-    mjModel *m = r->m;
-    mjData *d = r->d;
-    double act[2];
-    int i;
-    act[0] = d->act[0];
-    act[1] = d->act[1];
-    for (i = 0; i < 2; i++) {
-        int s = cmd[i] * PAMRIG_MPA >= act[i] ? 0 : 1;  /* fill or exhaust */
-        if (s != r->dyn_state[i]) {
-            m->actuator_dynprm[i * mjNDYN] = r->tau[s];
-            r->dyn_state[i] = s;
-        }
-    }
-    for (i = 0; i < n; i++) mj_step(m, d);
-}
-
-/* a command of the ring: the one of period j, or P0 before the first */
-static const double *command(const pamrig *r, long long j, const double p0[2])
-{
-    return j >= 0 ? &r->cmds[2 * (long)(j % r->ring)] : p0;
-}
-
 int pamrig_step(pamrig *r, double p_a, double p_p, double tau_ext, double *y, char *msg,
                 size_t len)
 {
     mjData *d = r->d;
-    double p0[2], act[2];
-    long long k = (long long)r->k, j;
-    long slot;
-    int rc = check_step(r, p_a, p_p, tau_ext, msg, len);
+    int i, rc = check_step(r, p_a, p_p, tau_ext, msg, len);
     if (rc != PAMRIG_OK) return rc;
     /* Plant.step_pressures */
-    r->tau_ext = tau_ext;
+    d->qfrc_applied[0] = tau_ext;
     r->cmd[0] = p_a;
     r->cmd[1] = p_p;
-    slot = (long)(k % r->ring);
-    r->cmds[2 * slot] = p_a;
-    r->cmds[2 * slot + 1] = p_p;
     d->ctrl[0] = p_a * PAMRIG_MPA;
     d->ctrl[1] = p_p * PAMRIG_MPA;
-    /* the valve's command changes where the delayed command arrives, delay_first physics
-     * steps into the period; each part of the period fills or exhausts by its own
-     * command (the lag never changes direction inside a part: its command is fixed) */
-    j = k - r->delay_whole;
-    p0[0] = p0[1] = r->cfg.p0_mpa;
-    act[0] = d->act[0];
-    act[1] = d->act[1];
-    python_forces(r, act);
-    if (r->delay_first) step_part(r, r->delay_first, j >= 1 ? command(r, j - 1, p0) : p0);
-    if (r->nsub - r->delay_first) step_part(r, r->nsub - r->delay_first, command(r, j, p0));
-    r->k = (unsigned long long)(k + 1);
+    for (i = 0; i < r->nsub; i++) mj_step(r->m, d);
+    r->k++;
     rc = check_physics(r, msg, len);
     if (rc != PAMRIG_OK) return rc;
     *y = measure(r);
@@ -547,21 +306,12 @@ int pamrig_step_dp(pamrig *r, double dp, double tau_ext, double *y, char *msg, s
 
 /* ---------------------------------------------------------------- outputs -- */
 
-/* Plant.state's tension: A0 P c(y, P) plus the slip elements', never negative [N] */
-static double tension(const pamrig_force *f, double p_pa, double y_m, double slip)
-{
-    double x = f->area_m2 * p_pa * c_of(f, y_m, p_pa) + slip;
-    return 0.0 > x ? 0.0 : x;
-}
-
-/* Plant.state from an angle, the pressures and the slip elements' sum w z */
+/* Plant.state from an angle, the commands, the pressures and the muscles' tensions */
 static void fill_state(const pamrig_config *cfg, double theta, double omega,
-                       const double cmd[2], const double act[2], const double wz[2],
-                       double slip_per_pa, double s[PAMRIG_N_STATE])
+                       const double cmd[2], const double act[2], const double force[2],
+                       double s[PAMRIG_N_STATE])
 {
-    const pamrig_force *f = &cfg->force;
-    double r_theta = cfg->plant.pulley_radius_m * theta;
-    double y_a = f->yn_m + r_theta, y_p = f->yn_m - r_theta;
+    double r_theta = cfg->plant.pulley_radius_m * theta, yn = cfg->plant.nominal_length_m;
     int i;
     for (i = 0; i < PAMRIG_N_STATE; i++) s[i] = NAN;  /* a state key not mirrored here */
     s[PAMRIG_S_theta_deg] = theta / PAMRIG_DEG;
@@ -570,27 +320,39 @@ static void fill_state(const pamrig_config *cfg, double theta, double omega,
     s[PAMRIG_S_p_p_cmd_mpa] = cmd[1];
     s[PAMRIG_S_p_a_mpa] = act[0] / PAMRIG_MPA;
     s[PAMRIG_S_p_p_mpa] = act[1] / PAMRIG_MPA;
-    /* MaxwellSlip.tension: slip_per_pa P sum w z */
-    s[PAMRIG_S_f_a_n] = tension(f, act[0], y_a, slip_per_pa * act[0] * wz[0]);
-    s[PAMRIG_S_f_p_n] = tension(f, act[1], y_p, slip_per_pa * act[1] * wz[1]);
-    s[PAMRIG_S_l_a_m] = y_a;
-    s[PAMRIG_S_l_p_m] = y_p;
+    s[PAMRIG_S_f_a_n] = force[0];
+    s[PAMRIG_S_f_p_n] = force[1];
+    s[PAMRIG_S_l_a_m] = yn + r_theta;
+    s[PAMRIG_S_l_p_m] = yn - r_theta;
 }
 
 void pamrig_state(const pamrig *r, double state[PAMRIG_N_STATE])
 {
-    double act[2];
-    act[0] = r->d->act[0];
-    act[1] = r->d->act[1];
-    fill_state(&r->cfg, r->d->qpos[0], r->d->qvel[0], r->cmd, act, r->wz, r->slip_per_pa,
-               state);
+    const mjData *d = r->d;
+    double act[2], force[2];
+    act[0] = d->act[0];
+    act[1] = d->act[1];
+    force[0] = -d->actuator_force[0];  /* the muscles' tensions over the last step */
+    force[1] = -d->actuator_force[1];
+    fill_state(&r->cfg, d->qpos[0], d->qvel[0], r->cmd, act, force, state);
 }
 
 void pamrig_idle_state(const pamrig_config *cfg, double theta0_deg,
                        double state[PAMRIG_N_STATE])
 {
-    double p[2], act[2], wz[2] = {0.0, 0.0};
-    p[0] = p[1] = cfg->p0_mpa;
+    const pamrig_plant_params *p = &cfg->plant;
+    pamsim_muscle_law law;
+    double cmd[2], act[2], force[2], r_theta = p->pulley_radius_m * theta0_deg * PAMRIG_DEG;
+    int i;
+    cmd[0] = cmd[1] = cfg->p0_mpa;
     act[0] = act[1] = cfg->p0_mpa * PAMRIG_MPA;
-    fill_state(cfg, theta0_deg * PAMRIG_DEG, 0.0, p, act, wz, 0.0, state);
+    pamsim_muscle_law_init(&law, p->muscle_diameter_m, p->braid_angle_deg, p->tondu_k,
+                           p->tondu_k_rise, p->tondu_k_pressure_mpa, p->deflated_length_m,
+                           p->nominal_length_m);
+    for (i = 0; i < 2; i++) {
+        double t = pamsim_tondu_tension(&law, p->nominal_length_m + (i ? -r_theta : r_theta),
+                                        act[i]);
+        force[i] = t > 0.0 ? t : 0.0;
+    }
+    fill_state(cfg, theta0_deg * PAMRIG_DEG, 0.0, cmd, act, force, state);
 }

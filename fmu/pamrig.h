@@ -1,27 +1,20 @@
 /*
- * pamrig: the PAM rig's terms that run beside MuJoCo, in C99.
+ * pamrig: the host side of the rig, in C99: what the Python plant, pamsim.plant.Plant,
+ * does around mj_step, for PAMRig.fmu (model_rig.c) and the native loop (pamloop.c).
  *
- * The source of the plant's physics is the Python plant, pamsim.plant.Plant
- * (pamsim/plant/mujoco_plant.py); this module mirrors it operation by operation
- * (tests/test_rig_fmu.py holds the two equal to 1e-6 deg with the sensor noise off):
- * the valves' fill/exhaust switching of actuator_dynprm at the physics step where the
- * delayed command arrives; each muscle's tension as its actuator's affine gain
- * (actuator_gainprm: the tangent of the Tondu-Lopez law with its pressure-dependent k
- * at the current length and pressure, the Maxwell-slip braid friction and the
- * muscle's damping, all clamped with it by MuJoCo when the muscle is slack); the
- * saturated part of the return spring and the regularised joint friction as one
- * torque in qfrc_applied held over the period's physics steps, the spring's and the
- * friction's tangents in jnt_stiffness / qpos_spring and dof_damping, an external
- * torque on the joint, and the potentiometer read through the ADC. MuJoCo does the
- * rest (geometry, delay, valve lag, damping): the model is compiled by
- * pamsim.plant.build_model, never here.
+ * The rig's physics is not here: the muscles' valves, force law, braid friction and
+ * damping, the return spring and the regularised friction are MuJoCo engine plugins
+ * (mjcf/plugin/pam.c) that the model names, and MuJoCo evaluates them at every physics
+ * step. pamrig puts the run at rest (mj_resetData, both muscles and their command
+ * history at P0), writes the commanded pressures into ctrl and an external torque into
+ * qfrc_applied, calls mj_step for one control period, checks MuJoCo's warnings, reads
+ * the state and samples the potentiometer through the ADC (the DAQ, which is not part
+ * of the MuJoCo model).
  *
- * No FMI in here: model_rig.c (PAMRig.fmu) and pamloop.c (the native closed loop)
- * use this interface. pamrig_params.h is generated from pamsim.plant.PlantParams and
- * ForceCoeffs (pamsim/fmi/rig_description.py), so every plant parameter reaches C
- * under its Python name.
- *
- * Units as in the Python API: angles [deg], pressures [MPa], torque [N m]; SI inside.
+ * pamrig_params.h is generated from pamsim.plant.PlantParams
+ * (pamsim/fmi/rig_description.py), so every plant parameter reaches C under its Python
+ * name. Units as in the Python API: angles [deg], pressures [MPa], torque [N m]; SI
+ * inside.
  */
 #ifndef PAMRIG_H
 #define PAMRIG_H
@@ -53,7 +46,6 @@ enum {
 /* Everything a run needs besides the compiled model. */
 typedef struct {
     pamrig_plant_params plant;  /* PlantParams, field by field */
-    pamrig_force force;         /* PlantParams.force (Tondu-Lopez coefficients) */
     double p0_mpa;              /* nominal pressure of eq. 3 [MPa] */
     double ts;                  /* control period [s], a whole multiple of the model's step */
     int sensor_noise;           /* 1: potentiometer noise and ADC; 0: y = theta */
@@ -65,35 +57,17 @@ typedef void (*pamrig_free_fn)(void *obj);
 
 typedef struct {
     pamrig_config cfg;
-    mjModel *m;                 /* borrowed; jnt_stiffness, qpos_spring, dof_damping,
-                                   actuator_dynprm, actuator_gainprm */
-    mjData *d;                  /* borrowed; written once per period */
+    mjModel *m;                 /* borrowed */
+    mjData *d;                  /* borrowed; stepped by mj_step */
     pamrig_calloc_fn alloc;
     pamrig_free_fn release;
-    /* derived once (Plant.__init__) */
     int nsub;                   /* physics steps per period */
-    double radius, b_per_pa, slip_per_pa, k_ret, k_lin, k_sat, theta_sat;
-    int linear_spring;          /* return_saturation_deg = inf */
-    double tanh_f, c_visc, tanh_inv_w;  /* regularised friction, viscous damping */
-    double tau[2];              /* valve time constants: fill, exhaust [s] */
-    double delay_periods;
-    long ring;
-    long delay_whole;           /* the delay: whole periods, and the physics steps of */
-    int delay_first;            /* the period before the delayed command arrives */
     double v_per_deg, lsb, v_mid;
     long long code_max;
-    int n_slip;
-    double w[PAMRIG_MAX_ELEMENTS], inv_delta[PAMRIG_MAX_ELEMENTS];
-    double *cmds;               /* ring of commanded (P_A, P_P) [MPa], 2 ring */
     double *history;            /* P0 for mj_initCtrlHistory, nsample of the longest */
     /* state (Plant.reset) */
     unsigned long long k;
     double cmd[2];
-    int dyn_state[2];
-    double y_prev[2];
-    double cable[2];            /* tendon length less muscle length, per tendon [m] */
-    double z[2][PAMRIG_MAX_ELEMENTS], wz[2];
-    double tau_ext;
     int failed;
     uint64_t rng[4];
     int has_spare;
@@ -103,7 +77,8 @@ typedef struct {
 } pamrig;
 
 /* Derive the constants of cfg for the compiled model m with its data d (both stay the
- * caller's) and allocate the ring buffers with alloc (calloc semantics). On failure a
+ * caller's; the model names pamsim's plugins, registered before it was loaded) and
+ * allocate the history buffer with alloc (calloc semantics). On failure a
  * message naming the value goes to msg and nothing stays allocated. */
 int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
                 pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t msg_len);
@@ -130,7 +105,8 @@ int pamrig_step_dp(pamrig *r, double dp_mpa, double tau_ext, double *y, char *ms
 void pamrig_state(const pamrig *r, double state[PAMRIG_N_STATE]);
 
 /* The state of a run that has not started: at rest at theta0 with both muscles at P0
- * and the hysteresis relaxed (the FMU's outputs before initialisation). */
+ * and the hysteresis relaxed (the FMU's outputs before initialisation); the tensions
+ * from the force law of the muscle plugin with the configuration's parameters. */
 void pamrig_idle_state(const pamrig_config *cfg, double theta0_deg,
                        double state[PAMRIG_N_STATE]);
 

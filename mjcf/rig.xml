@@ -4,14 +4,53 @@
   (anterior, posterior) modelled as spatial tendons from fixed anchors that wrap the
   pulley, so that eq. 1 holds: y_A = y_N + R theta, y_P = y_N - R theta.
 
-  Units are SI (m, kg, s, N, Pa). The muscle pressure is the actuator activation [Pa].
+  Units are SI (m, kg, s, N, Pa). The muscle pressure is the actuator activation [Pa]:
+  set data.ctrl to the two commanded pressures [Pa] and step. The muscles' force law,
+  hysteresis, damping and valves, the return spring and the joint's regularised friction
+  are MuJoCo engine plugins (pamsim.muscle, pamsim.joint: mjcf/plugin/pam.c); load their
+  library first, mujoco.mj_loadPluginLibrary(pamsim.mjcf.plugin_library()).
   Every value below is also a field of pamsim.plant.PlantParams, which is the single
   source: pamsim.plant.Plant rewrites the parameter-dependent fields through MjSpec and
-  tests/test_mjcf.py checks that this file agrees with the PlantParams defaults.
-  Sources are given beside each value; docs/plant.md explains every choice.
+  tests/test_mjcf.py checks that this file agrees with the PlantParams defaults (the
+  plugins' config keys are PlantParams field names). Sources are given beside each
+  value; docs/plant.md explains every choice.
 -->
 <mujoco model="pam_rig">
   <compiler angle="radian" autolimits="true"/>
+
+  <extension>
+    <!-- the muscles: one instance for both (they are alike, Section 2.2); the values are
+         PlantParams' (docs/plant.md gives each source) -->
+    <plugin plugin="pamsim.muscle">
+      <instance name="muscles">
+        <config key="muscle_diameter_m" value="0.0254"/>
+        <config key="braid_angle_deg" value="20.0"/>
+        <config key="tondu_k" value="1.0"/>
+        <config key="tondu_k_rise" value="0.23656"/>
+        <config key="tondu_k_pressure_mpa" value="1.4089"/>
+        <config key="deflated_length_m" value="0.5588"/>
+        <config key="nominal_length_m" value="0.381"/>
+        <config key="valve_tau_fill_s" value="0.01"/>
+        <config key="valve_tau_exhaust_s" value="0.015"/>
+        <config key="hysteresis_frac" value="0.018798"/>
+        <config key="hysteresis_scale" value="1.0"/>
+        <config key="hysteresis_weights" value="0.5 0.3 0.2"/>
+        <config key="hysteresis_preslip_m" value="0.003 0.01 0.03"/>
+        <config key="muscle_damping_ns_per_m_mpa" value="1528.0"/>
+      </instance>
+    </plugin>
+    <!-- the joint: the return spring and the regularised friction of braid and bearing -->
+    <plugin plugin="pamsim.joint">
+      <instance name="joint">
+        <config key="joint" value="pulley"/>
+        <config key="return_stiffness_nm_per_rad" value="2.5484"/>
+        <config key="return_linear_share" value="1.0"/>
+        <config key="return_saturation_deg" value="30.0"/>
+        <config key="tanh_friction_nm" value="0.30777"/>
+        <config key="tanh_friction_rate_rad_s" value="0.7"/>
+      </instance>
+    </plugin>
+  </extension>
 
   <!-- timestep: physics_dt = ts / 5 with the paper's ts = 5 ms (Section 4.1).
        implicitfast: joint damping and stiffness integrated implicitly.
@@ -23,15 +62,14 @@
   <default>
     <default class="rig">
       <!-- joint range +-60 deg: beyond the 28 deg gait peak and 20 deg sines (Section 4.1) -->
-      <!-- stiffness: the pressure-independent return spring [N m/rad], fitted by pamsim
-           plant fit (under 30 % of the joint's stiffness at P0 = 0.2 MPa: the muscles
-           carry the rest, pamsim.plant.stiffness) -->
+      <!-- stiffness 0: the return spring is the pamsim.joint plugin's (linear or
+           saturating, return_* above) -->
       <!-- damping: joint viscous damping [N m s/rad], fitted by pamsim plant fit; the
-           muscles' own damping is in their actuators' gain -->
-      <!-- frictionloss: sharp Coulomb friction [N m], off (pamsim.plant.Plant adds the
-           regularised friction F tanh(omega / omega_s) in qfrc_applied instead) -->
+           muscles' own damping is the pamsim.muscle plugin's -->
+      <!-- frictionloss: sharp Coulomb friction [N m], off (the pamsim.joint plugin adds
+           the regularised friction F tanh(omega / omega_s) instead) -->
       <joint type="hinge" axis="0 1 0" range="-1.0471975512 1.0471975512"
-        stiffness="2.5484" damping="1.3367" frictionloss="0" armature="0"/>
+        stiffness="0" damping="1.3367" frictionloss="0" armature="0"/>
       <default class="visual">
         <geom group="2" contype="0" conaffinity="0"/>
       </default>
@@ -49,23 +87,6 @@
       <default class="pam">
         <!-- width: drawn at the muscle diameter, 1.0 in (Section 2.1) -->
         <tendon width="0.0127" rgba="0.85 0.35 0.2 1"/>
-        <!-- gainprm: the Tondu-Lopez law's tangent in length at y_N and Table 1's
-             P0 = 0.2 MPa (pamsim.plant.pam), F = (g0 + g1 L + g2 V) P + bias, tension
-             negative; pamsim.plant sets gain and bias every period (the tangent in
-             length and pressure), with the braid friction and the muscle's damping
-             (g2). forcerange: a muscle only pulls; a slack one exerts nothing. -->
-        <!-- dyntype filterexact: ITV2030 regulator as a first-order lag; dynprm = fill
-             time constant 10 ms (ITV class responds within 0.1 s; kept <= 15 ms so the
-             dead time stays in the transport delay, docs/plant.md); pamsim.plant
-             switches to the exhaust time constant 15 ms (literature 1.5-2x slower)
-             when the arriving command is below the pressure. ctrlrange/actrange
-             0-0.9 MPa: ITV2030-212S set-pressure range [Pa]. delay: valve electronics
-             and tube [s], fitted by pamsim plant fit (d = 22 samples, Table 2). -->
-        <general dyntype="filterexact" dynprm="0.010" gaintype="affine"
-          gainprm="0.0159559 -0.0305168 0" biastype="affine" biasprm="26.23393 0 0"
-          ctrlrange="0 900000"
-          actlimited="true" actrange="0 900000" forcerange="-20000 0" delay="0.098"
-          nsample="100" interp="zoh"/>
       </default>
     </default>
   </default>
@@ -133,9 +154,18 @@
     </spatial>
   </tendon>
 
+  <!-- the muscles' valves: ctrlrange 0-0.9 MPa, the ITV2030-212S set-pressure range
+       [Pa] (the pressure, lagging a command in that range, stays in it); delay: valve electronics and tube [s], fitted by pamsim plant fit
+       (d = 22 samples, Table 2), held in MuJoCo's own history buffer (nsample covers the
+       delay at the 1 ms step); the plugin owns the pressure (actdim 1) and reads the
+       delayed command; forcerange: a muscle only pulls -->
   <actuator>
-    <general name="anterior" class="pam" tendon="anterior"/>
-    <general name="posterior" class="pam" tendon="posterior"/>
+    <plugin name="anterior" instance="muscles" tendon="anterior" actdim="1"
+      ctrlrange="0 900000" forcerange="-20000 0"
+      delay="0.098" nsample="100" interp="zoh"/>
+    <plugin name="posterior" instance="muscles" tendon="posterior" actdim="1"
+      ctrlrange="0 900000" forcerange="-20000 0"
+      delay="0.098" nsample="100" interp="zoh"/>
   </actuator>
 
   <sensor>

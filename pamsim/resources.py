@@ -7,12 +7,14 @@ the same lookup works in a source checkout, an editable install and a wheel.
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
 from .errors import ConfigError
 
-__all__ = ["mjcf_dir", "fmu_source_dir", "data_file", "RIG_XML_NAME", "SCENE_XML_NAME"]
+__all__ = ["mjcf_dir", "fmu_source_dir", "data_file", "cache_dir", "RIG_XML_NAME",
+           "SCENE_XML_NAME"]
 
 #: File names of the rig model and of the scene that includes it.
 RIG_XML_NAME = "rig.xml"
@@ -47,3 +49,11 @@ def data_file(name: str) -> Path:
     if not path.is_file():
         raise ConfigError(f"pamsim/data has no {name}")
     return path
+
+
+def cache_dir() -> Path:
+    """Where built native code lives: $PAMSIM_CACHE_DIR, else $XDG_CACHE_HOME/pamsim."""
+    env = os.environ.get("PAMSIM_CACHE_DIR")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pamsim"

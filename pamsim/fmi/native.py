@@ -28,7 +28,6 @@ not match (cut short, damaged) is built again instead of being loaded.
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import fcntl
 import hashlib
 import math
@@ -46,7 +45,7 @@ import numpy as np
 from ..errors import ConfigError, PhysicsError
 from ..loop import CORE_COLUMNS, RunRecord, attach_partial
 from ..plant.mujoco_plant import STATE_KEYS, Plant
-from ..plant.pam import ForceCoeffs
+from ..plant.plugin import PLUGIN_SOURCES, plugin_source_dir
 from ..pressure import P_MAX_MPA
 from ..resources import fmu_source_dir
 from .build import CFLAGS, FMUBuildError, compile_jobs, find_compiler
@@ -81,6 +80,8 @@ def native_path() -> Path:
     h = hashlib.sha256()
     for name in (*_SOURCES, *_HEADERS):
         h.update((fmu_source_dir() / name).read_bytes())
+    for name in PLUGIN_SOURCES:
+        h.update((plugin_source_dir() / name).read_bytes())
     for text in _generated().values():
         h.update(text.encode())
     h.update(f"{mj.version}|{mj.library}|{find_compiler()}|{CFLAGS}".encode())
@@ -155,13 +156,15 @@ def _compile(target: Path, log) -> None:
         src = Path(tmp)
         for name in (*_SOURCES, *_HEADERS):
             shutil.copy2(fmu_source_dir() / name, src / name)
+        for name in PLUGIN_SOURCES:  # the force law for the idle state; not registered
+            shutil.copy2(plugin_source_dir() / name, src / name)
         for name, text in _generated().items():
             (src / name).write_text(text)
         out = src / LIBRARY
         libs = (f"-L{mj.library.parent}", f"-l:{mj.library.name}",
                 f"-Wl,-rpath,{mj.library.parent}")
-        compile_jobs([(find_compiler(), src, _SOURCES, out, ("-fPIC", f"-I{mj.include}"),
-                       libs)], log)
+        compile_jobs([(find_compiler(), src, (*_SOURCES, "pam.c"), out,
+                       ("-fPIC", f"-I{mj.include}", "-DPAMSIM_PLUGIN_NO_LIB_INIT"), libs)], log)
         tmp_target = target.with_suffix(".tmp")
         try:  # then renamed: a half-written library is never seen
             shutil.copy2(out, tmp_target)
@@ -184,10 +187,8 @@ def _config_type(layout: tuple):
     plant = type("pamrig_plant_params", (ctypes.Structure,), {"_fields_": [
         (name, c_int if ctype == "int" else (c_double * MAX_ELEMENTS if count else c_double))
         for name, ctype, count in layout]})
-    force = type("pamrig_force", (ctypes.Structure,), {"_fields_": [
-        (f.name, c_double) for f in dataclasses.fields(ForceCoeffs)]})
     return type("pamrig_config", (ctypes.Structure,), {"_fields_": [
-        ("plant", plant), ("force", force), ("p0_mpa", c_double), ("ts", c_double),
+        ("plant", plant), ("p0_mpa", c_double), ("ts", c_double),
         ("sensor_noise", c_int), ("seed", ctypes.c_ulonglong)]})
 
 
@@ -258,8 +259,6 @@ def supports(controller: str, ctl, plant) -> bool:
     table = variable_table()
     if controller not in table.NATIVE_LAWS or not isinstance(plant, Plant):
         return False
-    if plant.python_rate != "control":
-        return False
     items = {name: {i[0] for i in values} for name, values in table.ENUMERATIONS.items()}
     return (getattr(ctl, "variant", "delay") in items["Variant"]
             and getattr(ctl, "predictor", "gain") in items["Predictor"]
@@ -322,8 +321,6 @@ def _config(lib, plant: Plant):
             getattr(cfg.plant, name)[:len(value)] = value
         else:
             setattr(cfg.plant, name, value)
-    for f in dataclasses.fields(ForceCoeffs):
-        setattr(cfg.force, f.name, getattr(params.force, f.name))
     cfg.p0_mpa, cfg.ts = plant.p0_mpa, plant.ts
     cfg.sensor_noise, cfg.seed = int(plant.sensor_noise), 0
     return cfg
@@ -393,11 +390,10 @@ def open_loop(plant, u, theta0_deg: float = 0.0) -> np.ndarray | None:
     plant.reset(theta0_deg)`` and ``y[k + 1] = plant.step(u[k])`` for ``k < len(u) - 1``
     [deg], as a Python loop over :meth:`~pamsim.plant.Plant.step` gives them (the noise
     is the plant's own draw); None when the native rig cannot take this plant (not the
-    MuJoCo plant, physics-rate terms, parameters beyond its C terms, no library), so
+    MuJoCo plant, parameters beyond its C terms, no library), so
     that the caller steps the plant itself. PhysicsError or ConfigError as the plant's
     step would raise them."""
-    if (not isinstance(plant, Plant) or plant.python_rate != "control"
-            or unsupported(plant.params) is not None):
+    if not isinstance(plant, Plant) or unsupported(plant.params) is not None:
         return None
     lib = native_library()
     if lib is None:

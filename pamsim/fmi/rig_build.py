@@ -38,6 +38,7 @@ from controllers import PAPER_TS
 from ..fmu_sources import rig_variables
 from ..plant.params import PlantParams
 from ..plant.params_file import params_to_toml
+from ..plant.plugin import plugin_source_dir
 from .build import (
     MINGW,
     WIN64_FLAGS,
@@ -51,11 +52,13 @@ from .description import FMI_VERSIONS
 from .platforms import windows_mujoco
 from .rig_description import (
     MODEL_FILE,
+    PLUGIN_FILES,
     RIG_HEADERS,
     RIG_SOURCES,
     compile_model,
     load_body,
     params_header,
+    save_model,
     rig_build_description,
     rig_config_header,
     rig_model_description,
@@ -65,6 +68,9 @@ from .rig_description import (
 from .staging import Stage, staged
 
 __all__ = ["build_rig_fmu", "mujoco_files", "MujocoFiles"]
+
+#: The plugins are compiled into the FMU's binary, which registers them itself.
+_NO_LIB_INIT = "-DPAMSIM_PLUGIN_NO_LIB_INIT"
 
 
 @dataclass(frozen=True)
@@ -113,13 +119,13 @@ def _binary_jobs(root: Path, src: Path, version: int, mj: MujocoFiles, targets) 
             shutil.copy2(mj.library, bin_dir / mj.library.name)
             libs = (f"-L{bin_dir}", f"-l:{mj.library.name}", "-Wl,-rpath,$ORIGIN")
             jobs.append((find_compiler(), src, RIG_SOURCES[version], bin_dir / f"{ident}.so",
-                         ("-fPIC", f"-I{mj.include}"), libs))
+                         ("-fPIC", f"-I{mj.include}", _NO_LIB_INIT), libs))
             continue
         win = windows_mujoco(mj.version)
         shutil.copy2(win.dll, bin_dir / win.dll.name)
         libs = (f"-L{win.delay_lib.parent}", "-lmujoco_delay")
         jobs.append((MINGW, src, RIG_SOURCES[version], bin_dir / f"{ident}.dll",
-                     (*WIN64_FLAGS, f"-I{win.include}"), libs))
+                     (*WIN64_FLAGS, f"-I{win.include}", _NO_LIB_INIT), libs))
     return jobs
 
 
@@ -164,14 +170,18 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
     with staged(out_dir, f"{ident}.fmu") as stage:
         root, src = stage.root, stage.sources
         mjb = stage.path(f"resources/{MODEL_FILE}")
-        mujoco.mj_saveModel(compile_model(params, ts), str(mjb), None)
+        plugins = save_model(compile_model(params, ts), mjb)
         # the token changes with the compiled model, too (mjcf/rig.xml, build_model)
         token = rig_token(variables, header + mj.version + hashlib.sha256(
             mjb.read_bytes()).hexdigest())
-        stage.copy_sources((*RIG_SOURCES[fmi_version], *RIG_HEADERS))
+        stage.copy_sources((*(s for s in RIG_SOURCES[fmi_version] if s not in PLUGIN_FILES),
+                            *RIG_HEADERS))
+        for name in PLUGIN_FILES:
+            stage.copy(plugin_source_dir() / name, f"sources/{name}")
         stage.write("sources/pamrig_params.h", header)
-        stage.write("sources/config.h", rig_config_header(variables, token, params.force,
-                                                          load_body(params, ts), mj.version))
+        stage.write("sources/config.h", rig_config_header(variables, token,
+                                                          load_body(params, ts), mj.version,
+                                                          plugins))
         if fmi_version == 3:
             stage.write("sources/buildDescription.xml", rig_build_description(mj.version))
         stage.write("modelDescription.xml", rig_model_description(fmi_version, variables, token))

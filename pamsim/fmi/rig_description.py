@@ -23,32 +23,38 @@ import functools
 import math
 import struct
 import uuid
+from pathlib import Path
 
 from .. import units
 from ..errors import ConfigError
 from ..fmu_sources import rig_variables
 from ..plant.mjcf_model import build_model
 from ..plant.mujoco_plant import PHYSICS_SUBSTEPS, STATE_KEYS
-from ..plant.pam import ForceCoeffs
 from ..plant.params import PlantParams
 from .description import FMI_LAYER, c_number, config_preamble, description_xml, source_hash
 
 __all__ = ["rig_build_description", "compiled_fields", "field_bounds", "params_header",
            "rig_variables_for", "struct_layout", "rig_token", "rig_model_description",
            "rig_config_header", "load_body", "compile_model", "MODEL_FILE", "REF_LOAD_KG",
-           "MAX_ELEMENTS", "RIG_SOURCES", "RIG_HEADERS", "CORE_SOURCES"]
+           "MAX_ELEMENTS", "RIG_SOURCES", "RIG_HEADERS", "CORE_SOURCES", "PLUGIN_FILES",
+           "save_model"]
 
 #: The compiled model in resources/ (MuJoCo's binary format: the model exactly as
-#: build_model leaves it, including the gains it sets after compiling).
+#: build_model compiles it; its plugin instances are bound to this process's plugin
+#: slots when the FMU loads it).
 MODEL_FILE = "PAMRig.mjb"
 #: Load compiled into the model [kg]; the FMU scales the body to its load_kg.
 REF_LOAD_KG = 1.0
 #: Elements a tuple field may have (the C arrays' size).
 MAX_ELEMENTS = 8
-#: The rig's C terms, shared by the FMU and the native loop.
+#: The rig's host side, shared by the FMU and the native loop.
 CORE_SOURCES = ("pamrig.c",)
+#: The MuJoCo plugins' source and header (mjcf/plugin): compiled into the rig FMU, which
+#: registers them itself (PAMSIM_PLUGIN_NO_LIB_INIT).
+PLUGIN_FILES = ("pam.c", "pam.h")
 #: The rig FMU's sources per FMI version, and its headers (besides the generated ones).
-RIG_SOURCES = {v: ("pamrig.c", "model_rig.c", "instance.c", f"fmi{v}.c") for v in (2, 3)}
+RIG_SOURCES = {v: ("pam.c", "pamrig.c", "model_rig.c", "instance.c", f"fmi{v}.c")
+               for v in (2, 3)}
 RIG_HEADERS = ("pamrig.h", "instance.h")
 #: A value far beyond any physical one, to find a field's upper bound.
 _HUGE = 1e300
@@ -78,17 +84,44 @@ class _Reads:
 
 def compile_model(params: PlantParams, ts: float, load_kg: float = REF_LOAD_KG):
     """``build_model`` for the FMU: the load body at ``REF_LOAD_KG``, physics step ts / 5."""
-    return build_model(params, load_kg, ts / PHYSICS_SUBSTEPS)[0]
+    return build_model(params, load_kg, ts / PHYSICS_SUBSTEPS)
+
+
+#: Stand-ins for the plugin slots in the saved model, found again in its bytes.
+_SLOT_MARK = 0x5A5A0000
+
+
+def save_model(model, path) -> tuple[int, tuple[int, ...]]:
+    """Save ``model`` in MuJoCo's binary format to ``path``; ``(offset, roles)``.
+
+    A plugin instance is stored as the slot its plugin has in this process's plugin
+    table, and a model whose slots are not those of the loading process is refused by
+    ``mj_loadModel``. So the slots are saved as marks, ``offset`` is the byte offset of
+    the model's ``plugin`` array in the file, and ``roles`` says per instance which of
+    pamsim's plugins it is (0: the muscles, the instance the actuators name; 1: the
+    joint): the FMU writes its own process's slots there before it loads the model."""
+    import mujoco  # heavy: kept off the import path of pamsim
+
+    n = model.nplugin
+    driven = set(int(i) for i in model.actuator_plugin if i >= 0)
+    roles = tuple(0 if i in driven else 1 for i in range(n))
+    model.plugin[:] = [_SLOT_MARK + i for i in range(n)]
+    mujoco.mj_saveModel(model, str(path), None)
+    data = Path(path).read_bytes()
+    mark = struct.pack(f"<{n}i", *(_SLOT_MARK + i for i in range(n)))
+    offset = data.find(mark)
+    if n == 0 or offset < 0 or data.find(mark, offset + 1) >= 0:
+        raise ConfigError(f"the plugin slots of the saved rig model are not found once in "
+                          f"{path} (nplugin {n})")
+    return offset, roles
 
 
 def compiled_fields(params: PlantParams, ts: float) -> frozenset[str]:
-    """The fields the compiled model depends on: those ``build_model`` reads, and those
-    the force coefficients come from (the C terms take them from the build)."""
+    """The fields the compiled model depends on: those ``build_model`` reads (the
+    geometry, masses, delay and every config attribute of the plugins)."""
     reads = _Reads(params)
     build_model(reads, REF_LOAD_KG, ts / PHYSICS_SUBSTEPS)
-    force = _Reads(params)
-    _ = force.force
-    return frozenset(reads.read | force.read)
+    return frozenset(reads.read)
 
 
 def _accepts(params: PlantParams, name: str, value) -> bool:
@@ -172,11 +205,11 @@ def _c_type(value) -> str:
 
 
 def params_header(params: PlantParams | None = None) -> str:
-    """``pamrig_params.h``: PlantParams, ForceCoeffs and STATE_KEYS as C (the layout
+    """``pamrig_params.h``: PlantParams and STATE_KEYS as C (the layout
     depends on the fields and their kinds only, not on the values)."""
     params = params if params is not None else PlantParams()
     docs = rig_variables.field_docs()
-    out = ["/* Generated by pamsim fmu build from pamsim.plant.PlantParams, ForceCoeffs and",
+    out = ["/* Generated by pamsim fmu build from pamsim.plant.PlantParams and",
            " * STATE_KEYS (pamsim/fmi/rig_description.py): do not edit. */",
            "#ifndef PAMRIG_PARAMS_H", "#define PAMRIG_PARAMS_H", "",
            f"#define PAMRIG_DEG {c_number(units.DEG)}  /* pamsim.units.DEG [rad] */",
@@ -191,9 +224,7 @@ def params_header(params: PlantParams | None = None) -> str:
         doc = (doc[:70] + "...") if len(doc) > 73 else doc
         dims = "[PAMRIG_MAX_ELEMENTS]" if count else ""
         out.append(f"    {ctype} {name}{dims};  /* {doc} */")
-    out += ["} pamrig_plant_params;", "", "typedef struct {  /* pamsim.plant.pam.ForceCoeffs */"]
-    out += [f"    double {f.name};" for f in dataclasses.fields(ForceCoeffs)]
-    out += ["} pamrig_force;", "", "/* indexes of pamsim.plant.STATE_KEYS */", "enum {"]
+    out += ["} pamrig_plant_params;", "", "/* indexes of pamsim.plant.STATE_KEYS */", "enum {"]
     out += [f"    PAMRIG_S_{key}," for key in STATE_KEYS]
     out += ["    PAMRIG_N_STATE", "};", "", "#endif /* PAMRIG_PARAMS_H */", ""]
     return "\n".join(out)
@@ -226,7 +257,9 @@ def rig_variables_for(params: PlantParams, ts: float) -> list[dict]:
 
 def rig_token(variables: list[dict], extra: str = "") -> str:
     """Instantiation token over the table, the generated header and the C sources."""
-    digest = source_hash([rig_variables.MODEL_NAME, variables, extra],
+    from ..plant.plugin import plugin_source_digest
+
+    digest = source_hash([rig_variables.MODEL_NAME, variables, extra, plugin_source_digest()],
                          (*RIG_HEADERS, "pamrig.c", "model_rig.c", *FMI_LAYER))
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "pamsim-rig-fmu:" + digest)) + "}"
 
@@ -312,26 +345,26 @@ def _load_lines(variables: list[dict]) -> list[str]:
     return out
 
 
-def rig_config_header(variables: list[dict], token: str, force: ForceCoeffs,
-                      load_body_name: str, mujoco_version: str = "") -> str:
+def rig_config_header(variables: list[dict], token: str, load_body_name: str,
+                      mujoco_version: str = "", plugins: tuple[int, tuple] = (0, ())) -> str:
     """config.h of PAMRig.fmu: the generic preamble, the parameter mapping onto
-    pamrig_config, the checks, the force coefficients of the build and the outputs."""
+    pamrig_config, the checks and the outputs."""
     defines = {"PAMRIG_MODEL_FILE": (f'"{MODEL_FILE}"', "the compiled model in resources/"),
                "PAMRIG_MUJOCO_VERSION": (f'"{mujoco_version}"', "MuJoCo of the build"),
                "PAMRIG_LOAD_BODY": (f'"{load_body_name}"', "the body build_model adds for "
                                     "a load"),
-               "PAMRIG_REF_LOAD_KG": (REF_LOAD_KG, "load compiled into the model [kg]")}
+               "PAMRIG_REF_LOAD_KG": (REF_LOAD_KG, "load compiled into the model [kg]"),
+               "PAMRIG_PLUGIN_OFFSET": (f"{plugins[0]}L", "byte offset of the plugin slots in "
+                                        "the model file"),
+               "PAMRIG_N_PLUGIN": (str(len(plugins[1])), "plugin instances of the model"),
+               "PAMRIG_PLUGIN_ROLES": ("{" + ", ".join(str(r) for r in plugins[1] or (0,))
+                                       + "}", "per instance: 0 muscles, 1 joint")}
     out = config_preamble(rig_variables.MODEL_NAME, token, variables,
                           rig_variables.ENUMERATIONS, defines)
-    coeffs = ", ".join(f".{f.name} = {c_number(getattr(force, f.name))}"
-                       for f in dataclasses.fields(ForceCoeffs))
     out += ["#ifdef PAMFMU_MODEL_IMPLEMENTATION",
             '#include <stdio.h>', "", '#include "pamrig.h"', "",
-            "/* PlantParams.force of the build (its fields are compiled into the model) */",
-            f"static const pamrig_force PAMFMU_FORCE = {{{coeffs}}};", "",
             "static void pamfmu_load_config(const double *r, const long long *iv, "
-            "pamrig_config *c)", "{", "    (void)iv;", *_load_lines(variables),
-            "    c->force = PAMFMU_FORCE;", "}", "",
+            "pamrig_config *c)", "{", "    (void)iv;", *_load_lines(variables), "}", "",
             "/* 1 and a message in msg if a plant parameter is outside what PlantParams",
             " * accepts on its own, or differs from the compiled model */",
             "static int pamfmu_check_plant(const double *r, const long long *iv, char *msg, "

@@ -21,10 +21,11 @@ contraction there); the open-loop authority
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 from ..errors import ConfigError
 from ..trajectories import SINE_AMPLITUDE_DEG, SINE_FREQS_HZ
-from ..units import DEG, MPA
+from ..units import DEG
 from .params import PlantParams
 
 __all__ = ["max_load_kg", "check_load"]
@@ -40,13 +41,17 @@ def max_load_kg(params: PlantParams | None = None) -> float:
     return max(_spare_inertia(p) / p.load_arm_m ** 2, 0.0)
 
 
+@lru_cache(maxsize=64)
 def _spare_inertia(p: PlantParams) -> float:
     """Inertia [kg m^2] the muscles could still turn around beyond the rig's own."""
-    f = p.force
+    from .mujoco_plant import Plant  # the model answers: its plugins hold the force law
+
     a = SINE_AMPLITUDE_DEG * DEG
     w = 2.0 * math.pi * min(SINE_FREQS_HZ)
     r = p.pulley_radius_m
-    pull_back = p.spring_torque(a) + r * f.tension(p.p_max_mpa * MPA, f.yn_m + r * a)
+    # the anterior muscle at full pressure, the posterior empty, at rest at theta = A
+    pull_back = -Plant(sensor_noise=False, params=p).static_torque(
+        SINE_AMPLITUDE_DEG, p.p_max_mpa, 0.0)
     # a uniform bar about its end, and the pulley as a disc
     own = p.link_mass_kg * p.link_length_m ** 2 / 3.0 + 0.5 * p.pulley_mass_kg * r ** 2
     return pull_back / (a * w * w) - own

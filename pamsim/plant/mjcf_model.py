@@ -1,9 +1,10 @@
 """The rig's MJCF compiled with a set of plant parameters.
 
 ``mjcf/rig.xml`` is the model file; :func:`build_model` loads it as an ``MjSpec``,
-writes the parameters into it (geometry, masses, damping, spring, valve lag, delay,
-the affine part of the force law) and compiles it. :class:`pamsim.plant.Plant` and
-the rig FMU's build both start from it.
+writes the parameters into it (geometry, masses, damping, delay, the valve range and
+the config attributes of the ``pamsim.muscle`` and ``pamsim.joint`` plugins, which
+carry the rest of the physics) and compiles it. :class:`pamsim.plant.Plant` and the
+rig FMU's build both start from it; the model needs nothing from Python to step.
 """
 
 from __future__ import annotations
@@ -12,12 +13,13 @@ import math
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..pressure import P0_MPA
 from ..resources import RIG_XML_NAME, SCENE_XML_NAME, mjcf_dir
 from ..units import MPA
 from .params import PlantParams
+from .plugin import JOINT_PLUGIN, MUSCLE_PLUGIN, load_plugin
 
-__all__ = ["rig_xml", "scene_xml", "build_model"]
+__all__ = ["rig_xml", "scene_xml", "build_model", "plugin_config", "MUSCLE_FIELDS",
+           "JOINT_FIELDS"]
 
 
 def rig_xml() -> Path:
@@ -26,7 +28,7 @@ def rig_xml() -> Path:
 
 
 def scene_xml() -> Path:
-    """The scene that includes the rig (floor and light)."""
+    """The scene that includes the rig (floor, light, a camera on the rig)."""
     return mjcf_dir() / SCENE_XML_NAME
 
 
@@ -34,21 +36,38 @@ def scene_xml() -> Path:
 #: needs a wrapped tendon's sites outside the cylinder).
 _SITE_GAP_M = 1.0e-4
 
+#: PlantParams fields that are config attributes of the muscles' plugin instance.
+MUSCLE_FIELDS = ("muscle_diameter_m", "braid_angle_deg", "tondu_k", "tondu_k_rise",
+                 "tondu_k_pressure_mpa", "deflated_length_m", "nominal_length_m",
+                 "valve_tau_fill_s", "valve_tau_exhaust_s", "hysteresis_frac",
+                 "hysteresis_scale", "hysteresis_weights", "hysteresis_preslip_m",
+                 "muscle_damping_ns_per_m_mpa")
+#: PlantParams fields that are config attributes of the joint's plugin instance.
+JOINT_FIELDS = ("return_stiffness_nm_per_rad", "return_linear_share", "return_saturation_deg",
+                "tanh_friction_nm", "tanh_friction_rate_rad_s")
+
+
+def _text(value) -> str:
+    """A config attribute's text: the shortest repr that reads back as the same double."""
+    if isinstance(value, tuple):
+        return " ".join(repr(float(v)) for v in value)
+    return repr(float(value))
+
+
+def plugin_config(params: PlantParams) -> dict[str, dict[str, str]]:
+    """The plugins' config attributes for ``params``: plugin name -> key -> text."""
+    return {MUSCLE_PLUGIN: {k: _text(getattr(params, k)) for k in MUSCLE_FIELDS},
+            JOINT_PLUGIN: {"joint": "pulley",
+                           **{k: _text(getattr(params, k)) for k in JOINT_FIELDS}}}
+
+
 def _nsample(delay_s: float, dt: float) -> int:
     return 0 if delay_s == 0 else int(math.ceil(delay_s / dt - 1e-9)) + 2
 
 
-def build_model(params: PlantParams, load_kg: float = 0.0, physics_dt: float = 0.001):
-    """Compile ``mjcf/rig.xml`` with ``params`` and a load of ``load_kg`` at the load site.
-
-    Returns ``(model, tendon_length_at_zero_m)``; the actuator gains are set for the
-    compiled geometry (the tendons' length at theta = 0 is y_N plus the cable).
-    """
+def _geometry(spec, params: PlantParams, load_kg: float) -> None:
     import mujoco  # heavy: kept off the import path of pamsim
 
-    spec = mujoco.MjSpec.from_file(str(rig_xml()))
-    spec.option.timestep = physics_dt
-    spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
     r = params.pulley_radius_m
     spec.geom("pulley_disc").size = [r, 0.025, 0.0]
     spec.geom("pulley_wrap").size = [r, 0.03, 0.0]
@@ -66,34 +85,35 @@ def build_model(params: PlantParams, load_kg: float = 0.0, physics_dt: float = 0
         body = spec.body("link").add_body(name="load_mass", pos=[0.0, 0.0, -params.load_arm_m])
         body.add_geom(name="load_mass", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.04, 0, 0],
                       mass=load_kg, group=2, contype=0, conaffinity=0, material="load")
+
+
+def build_model(params: PlantParams, load_kg: float = 0.0, physics_dt: float = 0.001,
+                xml: Path | None = None):
+    """Compile ``mjcf/rig.xml`` (or ``xml``, a file that includes it) with ``params`` and a
+    load of ``load_kg`` at the load site; the ``MjModel``."""
+    import mujoco  # heavy: kept off the import path of pamsim
+
+    load_plugin()
+    spec = mujoco.MjSpec.from_file(str(xml if xml is not None else rig_xml()))
+    spec.option.timestep = physics_dt
+    spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
+    _geometry(spec, params, load_kg)
     joint = spec.joint("pulley")
-    joint.stiffness = [params.return_stiffness_nm_per_rad, 0.0, 0.0]
+    joint.stiffness = [0.0, 0.0, 0.0]  # the return spring is the joint plugin's
     joint.damping = [params.joint_damping_nms_per_rad, 0.0, 0.0]
     joint.frictionloss = params.joint_frictionloss_nm
+    config = plugin_config(params)
+    for plugin in spec.plugins:
+        if plugin.plugin_name in config:
+            plugin.config = {**plugin.config, **config[plugin.plugin_name]}
     p_max = params.p_max_mpa * MPA
     for name in ("anterior", "posterior"):
         act = spec.actuator(name)
-        act.dynprm[0] = params.valve_tau_fill_s
         act.ctrlrange = [0.0, p_max]
-        act.actrange = [0.0, p_max]
         act.delay = params.transport_delay_s
         act.nsample = _nsample(params.transport_delay_s, physics_dt)
     try:
-        model = spec.compile()
+        return spec.compile()
     except ValueError as exc:  # MuJoCo refuses the geometry or the masses
         raise ConfigError(f"MuJoCo cannot build the rig from these plant parameters: "
                           f"{' '.join(str(exc).split())}") from None
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    l_ten0 = float(data.ten_length[0])
-    f = params.force
-    # F = -(g0 + g1 L) P + bias, the tangent of the tension A0 P c(y, P) in length and
-    # pressure at y_N and Table 1's P0 (the plant replaces it with the tangent at the
-    # current length and pressure every period)
-    p0 = P0_MPA * MPA
-    c, dc, cp = f.c(f.yn_m, p0), f.dc_dy(f.yn_m, p0), f.dc_dp(f.yn_m, p0)
-    for i in range(2):
-        model.actuator_gainprm[i, 0] = -f.area_m2 * (c + cp * p0 - dc * l_ten0)
-        model.actuator_gainprm[i, 1] = -f.area_m2 * dc
-        model.actuator_biasprm[i, 0] = f.area_m2 * cp * p0 * p0
-    return model, l_ten0

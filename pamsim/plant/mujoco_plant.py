@@ -1,14 +1,15 @@
 """The MuJoCo plant: a pulley driven by two PAMs, with valve lag, dead time and hysteresis.
 
-What MuJoCo carries natively (``mjcf/rig.xml``): the geometry of eq. 1 (spatial tendons
-wrapping the pulley), the transport delay (actuator ``delay``), the valve lag
-(``dyntype="filterexact"``, its time constant switched between filling and
-exhausting once per control period), the pressure limits (``ctrlrange``/``actrange``),
-the affine part of the Tondu-Lopez force law (``gaintype="affine"``), gravity, the
-joint damping and the return spring's tangent stiffness. What Python adds once per
-control period through ``qfrc_applied`` (:mod:`pamsim.plant.pam`): the Maxwell-slip
-hysteresis, the quadratic remainder of the force law and the saturating part of the
-return spring. docs/plant.md lists every parameter and where its value comes from.
+The whole plant is the MuJoCo model ``mjcf/rig.xml`` compiled with the plant's
+parameters (:func:`pamsim.plant.build_model`): the geometry of eq. 1 (spatial tendons
+wrapping the pulley), the transport delay (the actuators' ``delay``), gravity and the
+joint's viscous damping are MuJoCo's own; the muscles' valves, Tondu-Lopez force,
+Maxwell-slip braid friction and damping, the return spring and the regularised
+friction are the ``pamsim.muscle`` and ``pamsim.joint`` engine plugins
+(``mjcf/plugin/pam.c``), evaluated by MuJoCo at every physics step. :class:`Plant`
+writes the commanded pressures into ``data.ctrl``, calls ``mj_step`` and reads the
+potentiometer through the DAQ's ADC, so plain MuJoCo driven with the same pressures
+follows the same trajectory. docs/plant.md lists every parameter and its source.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from ..mujoco_log import quiet as quiet_mujoco
 from ..pressure import P0_MPA, split
 from ..units import DEG, MPA
 from .mjcf_model import build_model
-from .pam import MaxwellSlip
 from .params import PlantParams
 
 __all__ = ["Plant", "STATE_KEYS", "PHYSICS_SUBSTEPS"]
@@ -39,9 +39,6 @@ STATE_KEYS = ("theta_deg", "omega_deg_s", "p_a_cmd_mpa", "p_p_cmd_mpa", "p_a_mpa
 
 #: Potentiometer noise samples drawn at a time (speed; the sequence is the same).
 _NOISE_BLOCK = 4096
-#: Largest argument given to cosh in the tangents [-]: beyond it 1 / cosh^2 is below
-#: 1e-260, zero for the sum it enters, and cosh itself would overflow past 710.
-_COSH_MAX = 300.0
 
 
 def _check_pressure(name: str, p_mpa: float, p_max_mpa: float) -> float:
@@ -96,12 +93,6 @@ class Plant:
         return the true angle.
     params : PlantParams, optional
         Physical parameters; :class:`PlantParams` defaults if omitted.
-    python_rate : {"control", "physics"}
-        Evaluate the Python part of the actuator model (hysteresis, force-law
-        remainder, spring saturation) once per control period and hold it over the
-        physics steps (default), or at every physics step. Over a 20 s, 0.6 MPa
-        sine the two differ by < 0.01 deg; "physics" costs about 50 % more time
-        (tests/test_plant.py, docs/plant.md).
 
     Examples
     --------
@@ -115,17 +106,11 @@ class Plant:
 
     def __init__(self, load_kg: float = 0.0, p0_mpa: float = P0_MPA, ts: float = PAPER_TS,
                  physics_dt: float | None = None, seed: int | None = None,
-                 sensor_noise: bool = True, params: PlantParams | None = None,
-                 python_rate: str = "control") -> None:
+                 sensor_noise: bool = True, params: PlantParams | None = None) -> None:
         import mujoco  # heavy: kept off the import path of pamsim
 
         quiet_mujoco()  # its warnings end the run in one line, not on stdout and in a file
         self._mj = mujoco
-        if python_rate not in ("control", "physics"):
-            raise ConfigError(f"python_rate must be 'control' or 'physics', got {python_rate!r}")
-        #: Where the Python part of the actuator model runs: once per control period
-        #: (held over its physics steps, the default: see docs/plant.md) or every step.
-        self.python_rate = python_rate
         self.params = params if params is not None else PlantParams()
         if not isinstance(self.params, PlantParams):
             raise ConfigError(f"params must be a PlantParams, got {type(params).__name__}")
@@ -138,54 +123,23 @@ class Plant:
         self.seed = seed
         self.sensor_noise = bool(sensor_noise)
         self._nsub = int(nsub)
-        self.model, _ = build_model(self.params, self.load_kg, self.physics_dt)
-        self.data = mujoco.MjData(self.model)
-        # views of the actuators' gain and bias parameters, rewritten every period
-        self._gain = [self.model.actuator_gainprm[i] for i in range(2)]
-        self._bias = [self.model.actuator_biasprm[i] for i in range(2)]
-        self._gravity_moment: float | None = None
         p = self.params
-        self._f = p.force
-        self._slip = [MaxwellSlip(p.hysteresis_weights, p.hysteresis_preslip_m,
-                                  p.slip_per_pa) for _ in range(2)]
-        # moment arms dL/dtheta of the two tendons are +R, -R (eq. 1) over the whole range
-        self._radius = p.pulley_radius_m
-        # the cable of each tendon, its length beyond the muscle's (set at reset)
-        self._cable = [0.0, 0.0]
-        self._joint_constants(p)
-        self._tau = (p.valve_tau_fill_s, p.valve_tau_exhaust_s)
-        self._ring = max(int(math.ceil(p.transport_delay_s / self.ts)) + 2, 2)
-        self._delay_steps(p)
+        n_delay = round(p.transport_delay_s / self.physics_dt)
+        if not math.isclose(n_delay * self.physics_dt, p.transport_delay_s, rel_tol=1e-9,
+                            abs_tol=1e-12):
+            raise ConfigError(f"transport_delay_s={p.transport_delay_s!r} s is not a whole "
+                              f"number of physics steps of {self.physics_dt!r} s")
+        self.model = build_model(p, self.load_kg, self.physics_dt)
+        self.data = mujoco.MjData(self.model)
+        self._gravity_moment: float | None = None
+        self._scratch = None
+        self._radius, self._yn = p.pulley_radius_m, p.nominal_length_m
         # pot + ADC: volts per degree, LSB [V]
         self._v_per_deg = p.pot_excitation_v / p.pot_travel_deg
         self._lsb = 2.0 * p.adc_range_v / 2 ** p.adc_bits
         self._code_max = 2 ** (p.adc_bits - 1) - 1
         self._v_mid = 0.5 * p.pot_excitation_v
         self.reset()
-
-    def _delay_steps(self, p: PlantParams) -> None:
-        """The delay in physics steps as MuJoCo's zero-order-held history applies it:
-        whole control periods and the physics steps of the period before it arrives."""
-        n_delay = round(p.transport_delay_s / self.physics_dt)
-        if not math.isclose(n_delay * self.physics_dt, p.transport_delay_s, rel_tol=1e-9,
-                            abs_tol=1e-12):
-            raise ConfigError(f"transport_delay_s={p.transport_delay_s!r} s is not a whole "
-                              f"number of physics steps of {self.physics_dt!r} s")
-        self._delay_whole, self._delay_first = divmod(n_delay, self._nsub)
-
-    def _joint_constants(self, p: PlantParams) -> None:
-        """The spring's, the damping's and the friction's constants (Plant.__init__)."""
-        self._k_ret = p.return_stiffness_nm_per_rad
-        self._theta_sat = (None if math.isinf(p.return_saturation_deg)
-                           else p.return_saturation_deg * DEG)
-        self._k_lin = p.return_linear_share * self._k_ret
-        self._k_sat = self._k_ret - self._k_lin
-        self._tanh_f = p.tanh_friction_nm
-        self._c_visc = p.joint_damping_nms_per_rad
-        # the muscles' own damping per pascal of pressure [N s/m/Pa]: a velocity term of
-        # the actuator's gain, so a slack muscle (clamped by forcerange) has none
-        self._b_per_pa = p.muscle_damping_ns_per_m_mpa / MPA
-        self._tanh_inv_w = 1.0 / p.tanh_friction_rate_rad_s
 
     # -- public API --------------------------------------------------------------------
     def reset(self, theta0_deg: float = 0.0) -> float:
@@ -199,31 +153,8 @@ class Plant:
         if not lo <= theta0 <= hi:
             raise ConfigError(f"theta0 must be within the joint range [{lo:g}, {hi:g}] deg, "
                               f"got {theta0_deg!r}")
-        mj, m, d = self._mj, self.model, self.data
-        mj.mj_resetData(m, d)
-        p0 = self.p0_mpa * MPA
-        d.qpos[0] = theta0 * DEG
-        d.ctrl[:] = p0
-        d.act[:] = p0
-        for i in range(2):
-            n = int(m.actuator_history[i, 0])
-            if n:
-                mj.mj_initCtrlHistory(m, d, i, None, np.full((n, 1), p0))
-            m.actuator_dynprm[i, 0] = self._tau[0]
-        self._dyn_state, self._tau_ext = [0, 0], 0.0
-        self._warning = d.warning.number  # a view: MuJoCo's warning counters
-        mj.mj_forward(m, d)
-        r_theta0 = self._radius * float(d.qpos[0])
-        self._y_prev = [r_theta0, -r_theta0]  # length changes from y_N (eq. 1)
-        # the tendons follow eq. 1 exactly, so the cable is a constant: tendon length
-        # less muscle length
-        yn = self._f.yn_m
-        self._cable = [float(d.ten_length[0]) - (yn + r_theta0),
-                       float(d.ten_length[1]) - (yn - r_theta0)]
-        for s in self._slip:
-            s.reset()
-        self._apply_python_forces(d.act.tolist())
-        self._cmds = [(self.p0_mpa, self.p0_mpa)] * self._ring
+        _rest(self._mj, self.model, self.data, theta0 * DEG, self.p0_mpa * MPA)
+        self._warning = self.data.warning.number  # a view: MuJoCo's warning counters
         self._cmd = (self.p0_mpa, self.p0_mpa)
         self._k = 0
         self._rng = np.random.default_rng(self.seed)
@@ -238,38 +169,18 @@ class Plant:
 
     def step_pressures(self, p_a_mpa: float, p_p_mpa: float, tau_ext: float = 0.0) -> float:
         """Command both muscle pressures for one period ``ts`` with ``tau_ext`` [N m] on the
-        joint (added to ``qfrc_applied``); measured angle after it [deg]."""
+        joint (``qfrc_applied``); measured angle after it [deg]."""
         p_max = self.params.p_max_mpa
         p_a = _check_pressure("anterior", p_a_mpa, p_max)
         p_p = _check_pressure("posterior", p_p_mpa, p_max)
-        self._tau_ext = as_float("tau_ext", tau_ext, "N m") if tau_ext else 0.0
         d = self.data
-        k = self._k
-        self._cmd = cmd_now = (p_a, p_p)
-        self._cmds[k % self._ring] = cmd_now
+        d.qfrc_applied[0] = as_float("tau_ext", tau_ext, "N m") if tau_ext else 0.0
+        self._cmd = (p_a, p_p)
         ctrl = d.ctrl
         ctrl[0] = p_a * MPA
         ctrl[1] = p_p * MPA
-        # the valve's command changes where the delayed command arrives, n_first physics
-        # steps into the period; each part of the period fills or exhausts by its own
-        # command (the lag never changes direction inside a part: its command is fixed)
-        # (the ring holds delay_whole + 2 commands or more and starts filled with P0, so
-        # the slots of the periods before the first are P0)
-        j = k - self._delay_whole
-        cmds, ring = self._cmds, self._ring
-        parts = ((self._delay_first, cmds[(j - 1) % ring]),
-                 (self._nsub - self._delay_first, cmds[j % ring]))
-        try:
-            if self.python_rate == "control":
-                self._apply_python_forces(d.act.tolist())
-            for n, cmd in parts:
-                if n:
-                    self._step_part(n, cmd)
-        except ArithmeticError as exc:  # overflow in the PAM terms: the state ran away
-            raise PhysicsError(f"the simulation diverged at t = {self.time_s:.3f} s "
-                               f"({type(exc).__name__}: {exc}): the plant parameters "
-                               f"give a plant that cannot be simulated") from None
-        self._k = k + 1
+        self._mj.mj_step(self.model, d, self._nsub)
+        self._k += 1
         if any(self._warning.tolist()):
             self._raise_warning()
         theta = d.qpos[0]
@@ -277,22 +188,6 @@ class Plant:
             raise PhysicsError(f"non-finite state at t = {self.time_s:.3f} s: "
                                f"qpos={theta!r}, qvel={d.qvel[0]!r}")
         return self.measure()
-
-    def _step_part(self, n: int, cmd: tuple[float, float]) -> None:
-        """``n`` physics steps with the valves driven towards ``cmd`` [MPa]."""
-        m, d = self.model, self.data
-        act = d.act.tolist()
-        for i in (0, 1):
-            s = 0 if cmd[i] * MPA >= act[i] else 1  # fill or exhaust
-            if s != self._dyn_state[i]:
-                m.actuator_dynprm[i, 0] = self._tau[s]
-                self._dyn_state[i] = s
-        if self.python_rate == "control":
-            self._mj.mj_step(m, d, n)
-        else:
-            for _ in range(n):
-                self._apply_python_forces(d.act.tolist())
-                self._mj.mj_step(m, d, 1)
 
     def measure(self) -> float:
         """Sample the potentiometer through the DAQ's ADC [deg] (true angle if noise is off)."""
@@ -332,13 +227,13 @@ class Plant:
 
     @property
     def state(self) -> dict[str, float]:
-        """True angle and velocity, commanded and actual pressures, muscle forces and lengths."""
-        d, f = self.data, self._f
+        """True angle and velocity, commanded and actual pressures, the muscles' tensions
+        over the last physics step and their lengths (eq. 1)."""
+        d = self.data
         theta = float(d.qpos[0])
-        r_theta = self._radius * theta
-        y_a, y_p = f.yn_m + r_theta, f.yn_m - r_theta
+        y_a, y_p = self.muscle_lengths()
         pa, pp = d.act.tolist()
-        sa, sp = self._slip
+        fa, fp = d.actuator_force.tolist()
         return {
             "theta_deg": theta / DEG,
             "omega_deg_s": float(d.qvel[0]) / DEG,
@@ -346,39 +241,16 @@ class Plant:
             "p_p_cmd_mpa": self._cmd[1],
             "p_a_mpa": pa / MPA,
             "p_p_mpa": pp / MPA,
-            "f_a_n": max(f.area_m2 * pa * f.c(y_a, pa) + sa.tension(pa), 0.0),
-            "f_p_n": max(f.area_m2 * pp * f.c(y_p, pp) + sp.tension(pp), 0.0),
+            "f_a_n": -fa,
+            "f_p_n": -fp,
             "l_a_m": y_a,
             "l_p_m": y_p,
         }
 
     def muscle_lengths(self) -> tuple[float, float]:
-        """Muscle lengths ``(y_A, y_P)`` now [m].
-
-        Eq. 1 from the current angle: MuJoCo's ``ten_length`` is computed at the start
-        of a physics step, one step behind ``qpos`` after :func:`mujoco.mj_step`, and
-        tests/test_mjcf.py checks that the compiled tendons follow eq. 1 exactly.
-        """
-        r_theta = self.params.pulley_radius_m * float(self.data.qpos[0])
-        yn = self._f.yn_m
-        return yn + r_theta, yn - r_theta
-
-    def energy(self) -> float:
-        """Mechanical energy at the current pressures [J]: kinetic, gravity, return spring,
-        muscles (their potential at fixed pressure) and the stuck hysteresis elements."""
-        mj, m, d = self._mj, self.model, self.data
-        mj.mj_energyPos(m, d)
-        mj.mj_energyVel(m, d)
-        theta = float(d.qpos[0])
-        # MuJoCo's potential includes the joint spring with its current tangent
-        # parameters; use the return spring's own energy instead
-        k_tan = m.jnt_stiffness[0]
-        spring_native = 0.5 * k_tan * (theta - m.qpos_spring[0]) ** 2
-        e = d.energy[0] - spring_native + d.energy[1] + self.params.spring_energy(theta)
-        for i, (y, s) in enumerate(zip(self.muscle_lengths(), self._slip, strict=True)):
-            p = float(d.act[i])
-            e += self._f.potential(p, y) + s.energy(p)
-        return float(e)
+        """Muscle lengths ``(y_A, y_P)`` now [m], eq. 1 from the current angle."""
+        r_theta = self._radius * float(self.data.qpos[0])
+        return self._yn + r_theta, self._yn - r_theta
 
     def gravity_moment(self) -> float:
         """``M g r`` of everything that swings, so gravity's torque is ``-M g r sin(theta)``
@@ -393,17 +265,22 @@ class Plant:
         return self._gravity_moment
 
     def static_torque(self, theta_deg: float, p_a_mpa: float, p_p_mpa: float) -> float:
-        """Net static torque at ``theta`` with held pressures and no hysteresis [N m].
+        """Net torque on the joint at rest at ``theta`` with the muscles at the given
+        pressures and their slip elements relaxed [N m].
 
-        ``R (F_P - F_A) - S(theta) - M g r sin(theta)`` with the Tondu-Lopez tensions at
-        the lengths of eq. 1: the torque balance the simulation must settle on.
+        The model itself answers, on a copy of its data: the plugins' muscle tensions
+        through the tendons, the return spring and gravity (``mj_forward`` at zero
+        velocity): the torque balance the simulation must settle on.
         """
-        p, f = self.params, self._f
-        th = theta_deg * DEG
-        r = p.pulley_radius_m
-        f_a = f.tension(p_a_mpa * MPA, f.yn_m + r * th)
-        f_p = f.tension(p_p_mpa * MPA, f.yn_m - r * th)
-        return r * (f_p - f_a) - p.spring_torque(th) - self.gravity_moment() * math.sin(th)
+        mj, m = self._mj, self.model
+        if self._scratch is None:
+            self._scratch = mj.MjData(m)
+        d = self._scratch
+        mj.mj_resetData(m, d)
+        d.qpos[0] = theta_deg * DEG
+        d.act[:] = (p_a_mpa * MPA, p_p_mpa * MPA)
+        mj.mj_forward(m, d)
+        return float(d.qfrc_actuator[0] + d.qfrc_passive[0] - d.qfrc_bias[0])
 
     def static_angle_deg(self, p_a_mpa: float, p_p_mpa: float) -> float:
         """Equilibrium angle of :meth:`static_torque` for held pressures [deg]."""
@@ -419,63 +296,6 @@ class Plant:
         return float(brentq(self.static_torque, lo, hi, args=(p_a_mpa, p_p_mpa), xtol=1e-10))
 
     # -- internals ---------------------------------------------------------------------
-    def _apply_python_forces(self, act: list[float]) -> None:
-        """Hysteresis, the force law's quadratic term and the spring's saturation,
-        held over the coming control period (qfrc_applied), and the spring's tangent."""
-        m, d, f = self.model, self.data, self._f
-        theta = float(d.qpos[0])
-        r_theta = self._radius * theta
-        y_prev = self._y_prev
-        sa, sp = self._slip
-        pa, pp = act
-        # eq. 1 (see muscle_lengths); the muscle's tension goes to MuJoCo's affine gain,
-        # F = -(g0 + g1 L + g2 V) P with L the tendon length: the force law's tangent at
-        # this length and pressure, the braid friction of the Maxwell-slip elements (held
-        # over the period) and the muscle's damping; beyond the free contraction the
-        # tension is negative and MuJoCo's forcerange clamps the whole of it to zero (a
-        # slack muscle neither pulls nor damps nor rubs)
-        dya, dyp = r_theta, -r_theta
-        self._set_gain(0, f.yn_m + dya, pa, sa.update(dya - y_prev[0]) * sa.slip_per_pa)
-        self._set_gain(1, f.yn_m + dyp, pp, sp.update(dyp - y_prev[1]) * sp.slip_per_pa)
-        y_prev[0], y_prev[1] = dya, dyp
-        tau = 0.0
-        # return spring: native tangent stiffness about theta_k plus the constant offset
-        if self._theta_sat is None:
-            m.jnt_stiffness[0] = self._k_ret
-            m.qpos_spring[0] = 0.0
-        else:
-            x = theta / self._theta_sat
-            c = math.cosh(min(abs(x), _COSH_MAX))  # 1 / cosh^2 is 0 to double precision
-            m.jnt_stiffness[0] = self._k_lin + self._k_sat / (c * c)
-            m.qpos_spring[0] = theta
-            tau -= self._k_lin * theta + self._k_sat * self._theta_sat * math.tanh(x)
-        # joint damping: the viscous part; with the regularised friction F tanh(omega /
-        # omega_s) its tangent at the current velocity is added (integrated implicitly,
-        # like the spring's tangent stiffness) and the constant remainder held in
-        # qfrc_applied
-        c_joint = self._c_visc
-        if self._tanh_f:
-            w = float(d.qvel[0])
-            x = w * self._tanh_inv_w
-            c = math.cosh(min(abs(x), _COSH_MAX))
-            c_tan = self._tanh_f * self._tanh_inv_w / (c * c)
-            c_joint += c_tan
-            tau -= self._tanh_f * math.tanh(x) - c_tan * w
-        m.dof_damping[0] = c_joint
-        d.qfrc_applied[0] = tau + self._tau_ext
-
-    def _set_gain(self, i: int, y_m: float, p_pa: float, slip: float) -> None:
-        """Actuator ``i``'s affine gain and bias: the tangent of the tension ``A0 P c(y, P)``
-        in length and pressure at ``(y_m, p_pa)``, ``A0 ((c + P_k c_P) P - c_P P_k^2)``
-        with its slope in length, plus the slip elements' tension per pascal ``slip``
-        [N/Pa] and the muscle's damping."""
-        f, g, h = self._f, self._gain[i], self._bias[i]
-        c, dc, cp = f.tangent(y_m, p_pa)
-        g[0] = -f.area_m2 * (c + cp * p_pa - dc * (y_m + self._cable[i])) - slip
-        g[1] = -f.area_m2 * dc
-        g[2] = -self._b_per_pa
-        h[0] = f.area_m2 * cp * p_pa * p_pa
-
     def _raise_warning(self) -> None:
         for i, n in enumerate(self._warning.tolist()):
             if n:
@@ -485,3 +305,17 @@ class Plant:
                                    f"(count {n}, info {info}): the simulation became "
                                    f"unstable; if the plant parameters were changed, check "
                                    f"them")
+
+
+def _rest(mj, m, d, theta_rad: float, p0_pa: float) -> None:
+    """``d`` at rest at ``theta_rad`` with both muscles at ``p0_pa`` for all past time (their
+    commands' history too) and the slip elements relaxed, forwarded."""
+    mj.mj_resetData(m, d)
+    d.qpos[0] = theta_rad
+    d.ctrl[:] = p0_pa
+    d.act[:] = p0_pa
+    for i in range(m.nu):
+        n = int(m.actuator_history[i, 0])
+        if n:
+            mj.mj_initCtrlHistory(m, d, i, None, np.full((n, 1), p0_pa))
+    mj.mj_forward(m, d)

@@ -10,10 +10,12 @@ from ..errors import ConfigError
 from ..fielddocs import documented_fields
 from ..hardware import ADC_BITS, ADC_RANGE_V, POT_SUPPLY_V, POT_TRAVEL_DEG
 from ..pressure import P_MAX_MPA
-from ..units import DEG, INCH, MPA
-from .pam import ForceCoeffs, force_coeffs
+from ..units import INCH
 
-__all__ = ["PlantParams", "MAX_TRANSPORT_DELAY_S", "MAX_LSB_DEG"]
+__all__ = ["PlantParams", "MAX_TRANSPORT_DELAY_S", "MAX_LSB_DEG", "MAX_ELEMENTS"]
+
+#: Most Maxwell-slip elements per muscle (PAMSIM_MAX_ELEMENTS of mjcf/plugin/pam.h).
+MAX_ELEMENTS = 8
 
 #: Longest transport delay a parameter file may set [s]: chosen, ten times the rig's
 #: whole dead time (110 ms, Table 2's d = 22 at 5 ms).
@@ -94,11 +96,12 @@ class PlantParams:
     #: 0.3 (what the empty muscles' bladders, the cables and the leg dummy keep).
     return_stiffness_nm_per_rad: float = 2.5484
     #: Saturation angle theta_s of the return spring's saturating part,
-    #: S = K (s theta + (1 - s) theta_s tanh(theta / theta_s)) [deg]: inf, a linear spring
-    #: (the reach comes from the muscles now); kept for sweeps.
-    return_saturation_deg: float = math.inf
+    #: S = K (s theta + (1 - s) theta_s tanh(theta / theta_s)) [deg]: chosen, half the
+    #: joint's range; it acts only with return_linear_share below 1 (kept for sweeps).
+    return_saturation_deg: float = 30.0
     #: Share s of the return spring that stays linear [-] (see return_saturation_deg):
-    #: 1 (linear); 0 is a purely saturating spring.
+    #: 1, a linear spring (the reach comes from the muscles); 0 is a purely saturating
+    #: spring.
     return_linear_share: float = 1.0
     #: Viscous damping at the joint (bearing, leg dummy) [N m s/rad]: fitted (pamsim
     #: plant fit).
@@ -154,11 +157,6 @@ class PlantParams:
                 if not all(math.isfinite(v) and v > 0 for v in value):
                     raise ConfigError(f"{f.name} must be positive numbers, got {value!r}")
                 continue
-            if f.name == "return_saturation_deg":
-                if not (value > 0 and not math.isnan(value)):
-                    raise ConfigError(f"return_saturation_deg must be > 0 (inf for a linear "
-                                      f"spring), got {value!r}")
-                continue
             if not math.isfinite(value):
                 raise ConfigError(f"{f.name} must be finite, got {value!r}")
             allow_zero = f.name in ("transport_delay_s", "hysteresis_frac", "hysteresis_scale",
@@ -178,6 +176,9 @@ class PlantParams:
         if not math.isclose(sum(self.hysteresis_weights), 1.0, rel_tol=1e-9):
             raise ConfigError(f"hysteresis_weights are shares of the slip force and must sum "
                               f"to 1, got {self.hysteresis_weights!r}")
+        if len(self.hysteresis_weights) > MAX_ELEMENTS:
+            raise ConfigError(f"hysteresis_weights has {len(self.hysteresis_weights)} elements; "
+                              f"the muscle plugin holds at most {MAX_ELEMENTS}")
         if len(self.hysteresis_weights) != len(self.hysteresis_preslip_m):
             raise ConfigError(f"hysteresis_weights ({len(self.hysteresis_weights)}) and "
                               f"hysteresis_preslip_m ({len(self.hysteresis_preslip_m)}) "
@@ -234,43 +235,3 @@ class PlantParams:
                               f"{self.pot_travel_deg!r}, pot_excitation_v="
                               f"{self.pot_excitation_v!r}); at most {MAX_LSB_DEG:g} deg is "
                               f"needed to measure tracking errors of about a degree")
-
-    @property
-    def force(self) -> ForceCoeffs:
-        """Tondu-Lopez coefficients of either muscle (both are alike, Section 2.2)."""
-        return force_coeffs(self.muscle_diameter_m, self.braid_angle_deg, self.tondu_k,
-                            self.deflated_length_m, self.nominal_length_m,
-                            self.tondu_k_rise, self.tondu_k_pressure_mpa * MPA)
-
-    @property
-    def slip_per_pa(self) -> float:
-        """Total Maxwell-slip force per pascal of muscle pressure, ``h A0`` [N/Pa]."""
-        return self.hysteresis_frac * self.hysteresis_scale * self.force.area_m2
-
-    def spring_torque(self, theta_rad: float) -> float:
-        """Restoring torque of the return spring ``K theta_s tanh(theta / theta_s)`` [N m]."""
-        k = self.return_stiffness_nm_per_rad
-        if math.isinf(self.return_saturation_deg):
-            return k * theta_rad
-        ts = self.return_saturation_deg * DEG
-        s = self.return_linear_share
-        return k * (s * theta_rad + (1.0 - s) * ts * math.tanh(theta_rad / ts))
-
-    def spring_stiffness(self, theta_rad: float) -> float:
-        """``dS/dtheta`` of the return spring [N m/rad]."""
-        k = self.return_stiffness_nm_per_rad
-        if math.isinf(self.return_saturation_deg):
-            return k
-        c = math.cosh(min(abs(theta_rad / (self.return_saturation_deg * DEG)), 300.0))
-        s = self.return_linear_share
-        return k * (s + (1.0 - s) / (c * c))
-
-    def spring_energy(self, theta_rad: float) -> float:
-        """Energy stored in the return spring [J]."""
-        k = self.return_stiffness_nm_per_rad
-        if math.isinf(self.return_saturation_deg):
-            return 0.5 * k * theta_rad ** 2
-        ts = self.return_saturation_deg * DEG
-        s = self.return_linear_share
-        return k * (0.5 * s * theta_rad ** 2
-                    + (1.0 - s) * ts * ts * math.log(math.cosh(theta_rad / ts)))
