@@ -1,9 +1,10 @@
 """Speed of the MuJoCo plant: real-time factor of ``Plant.step`` and its cost over bare MuJoCo.
 
 Targets: the plant steps at >= 100x real time on one core, and one
-control period costs at most 3x the bare ``mj_step`` calls of the same substeps, so
-the Python side (valve switching, Maxwell-slip, force-law remainder, spring tangent,
-potentiometer) stays small. Also reports a closed loop (DFISMC through
+control period of ``Plant.step`` costs at most 1.3x the bare ``mj_step`` call of the
+same substeps on the same model (the rig's physics runs inside ``mj_step``, in its
+plugins; the Python side is eq. 3, the checks and the potentiometer). Also reports a
+closed loop (DFISMC through
 :func:`pamsim.loop.run_loop`, with the state logged every period). Best of ``repeat``
 for each figure, so a busy machine inflates none of them.
 
@@ -21,7 +22,7 @@ from pamsim.studies.bench import TARGETS
 
 #: Acceptance thresholds, from the one table of pamsim.studies.bench.
 MIN_REALTIME_FACTOR = TARGETS["closed_loop_rtf"]
-MAX_COST_OVER_BARE = TARGETS["closed_loop_vs_mujoco"]
+MAX_COST_OVER_BARE = TARGETS["plant_step_vs_mujoco"]
 #: Simulated time per measurement [s].
 SIM_S = 20.0
 

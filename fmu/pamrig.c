@@ -82,8 +82,7 @@ static double gauss(pamrig *r)
 void pamrig_free(pamrig *r)
 {
     if (r == NULL || r->release == NULL) return;
-    if (r->history != NULL) r->release(r->history);
-    r->history = NULL;
+    r->failed = 2;  /* released */
 }
 
 static int check_config(const pamrig_config *cfg, const mjModel *m, char *msg, size_t len)
@@ -119,8 +118,7 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
                 pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t len)
 {
     const pamrig_plant_params *p;
-    long n_hist = 1;
-    int i, rc;
+    int rc;
     memset(r, 0, sizeof(*r));
     if (cfg == NULL || m == NULL || d == NULL || alloc == NULL || release == NULL) {
         SAY(msg, len, "pamrig_init needs a configuration, a model, its data and an allocator");
@@ -139,14 +137,6 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
     r->lsb = 2.0 * p->adc_range_v / ldexp(1.0, p->adc_bits);
     r->code_max = (1LL << (p->adc_bits - 1)) - 1;
     r->v_mid = 0.5 * p->pot_excitation_v;
-    for (i = 0; i < m->nu; i++) {
-        if (m->actuator_history[2 * i] > n_hist) n_hist = m->actuator_history[2 * i];
-    }
-    r->history = (double *)alloc((size_t)n_hist, sizeof(double));
-    if (r->history == NULL) {
-        SAY(msg, len, "out of memory for the command history (%ld samples)", n_hist);
-        return PAMRIG_ENOMEM;
-    }
     r->failed = 1;  /* until the first reset */
     return PAMRIG_OK;
 }
@@ -186,8 +176,8 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
     mjModel *m = r->m;
     mjData *d = r->d;
     double lo, hi, p0;
-    long i, j;
-    if (r->history == NULL) return PAMRIG_ESTATE;
+    long i;
+    if (r->failed == 2) return PAMRIG_ESTATE;
     lo = m->jnt_range[0] / PAMRIG_DEG;
     hi = m->jnt_range[1] / PAMRIG_DEG;
     if (!(lo <= theta0_deg && theta0_deg <= hi)) {
@@ -195,19 +185,13 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
             theta0_deg);
         return PAMRIG_EPARAM;
     }
-    /* the Python plant's _rest: at rest, both muscles and their history at P0 */
+    /* the Python plant's _rest: at rest, both muscles at P0 (the valves hold it until
+     * the first command has come through the delay) */
     mj_resetData(m, d);
     p0 = r->cfg.p0_mpa * PAMRIG_MPA;
     d->qpos[0] = theta0_deg * PAMRIG_DEG;
     for (i = 0; i < m->nu; i++) d->ctrl[i] = p0;
     for (i = 0; i < m->na; i++) d->act[i] = p0;
-    for (i = 0; i < m->nu; i++) {
-        long n = m->actuator_history[2 * i];
-        if (n) {
-            for (j = 0; j < n; j++) r->history[j] = p0;
-            mj_initCtrlHistory(m, d, (int)i, NULL, r->history);
-        }
-    }
     mj_forward(m, d);
     r->cmd[0] = r->cmd[1] = r->cfg.p0_mpa;
     r->k = 0;
@@ -222,7 +206,7 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
 static int check_step(pamrig *r, double p_a, double p_p, double tau_ext, char *msg, size_t len)
 {
     double p_max = r->cfg.plant.p_max_mpa;
-    if (r->failed || r->history == NULL) {
+    if (r->failed) {
         SAY(msg, len, "the run has failed or was never reset; reset it first");
         return PAMRIG_ESTATE;
     }

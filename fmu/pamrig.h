@@ -64,11 +64,10 @@ typedef struct {
     int nsub;                   /* physics steps per period */
     double v_per_deg, lsb, v_mid;
     long long code_max;
-    double *history;            /* P0 for mj_initCtrlHistory, nsample of the longest */
     /* state (Plant.reset) */
     unsigned long long k;
     double cmd[2];
-    int failed;
+    int failed;                 /* 1: not reset or failed; 2: released */
     uint64_t rng[4];
     int has_spare;
     double spare;
@@ -77,8 +76,8 @@ typedef struct {
 } pamrig;
 
 /* Derive the constants of cfg for the compiled model m with its data d (both stay the
- * caller's; the model names pamsim's plugins, registered before it was loaded) and
- * allocate the history buffer with alloc (calloc semantics). On failure a
+ * caller's; the model names pamsim's plugins, registered before it was loaded); alloc
+ * and release are kept for the host's own use (calloc semantics). On failure a
  * message naming the value goes to msg and nothing stays allocated. */
 int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
                 pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t msg_len);
@@ -110,7 +109,7 @@ void pamrig_state(const pamrig *r, double state[PAMRIG_N_STATE]);
 void pamrig_idle_state(const pamrig_config *cfg, double theta0_deg,
                        double state[PAMRIG_N_STATE]);
 
-/* Release the buffers (safe on a zeroed or already freed rig). */
+/* Release the rig (safe on a zeroed or already released one). */
 void pamrig_free(pamrig *r);
 
 #ifdef __cplusplus

@@ -12,10 +12,17 @@ import numpy as np
 import pytest
 
 from pamsim.plant import PlantParams, build_model, rig_xml, scene_xml
+from pamsim.plant.mjcf_model import plugin_config
+from pamsim.plant.plugin import load_plugin
 from pamsim.units import DEG, MPA
 
-SECTION_ORDER = ("compiler", "option", "default", "asset", "worldbody", "tendon", "actuator",
-                 "sensor", "keyframe")
+SECTION_ORDER = ("compiler", "extension", "option", "default", "asset", "worldbody", "tendon",
+                 "actuator", "sensor", "keyframe")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _plugin():
+    load_plugin()  # rig.xml names pamsim's plugins
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +88,8 @@ def test_every_physical_number_has_a_comment():
 def test_eq1_holds_over_the_joint_range():
     """y_A = y_N + R theta and y_P = y_N - R theta in the compiled model (eq. 1)."""
     params = PlantParams()
-    model, l0 = build_model(params)
+    model = build_model(params)
+    l0 = model.tendon_length0[0]
     data = mujoco.MjData(model)
     r, yn = params.pulley_radius_m, params.nominal_length_m
     cable = l0 - yn
@@ -97,21 +105,22 @@ def test_eq1_holds_over_the_joint_range():
 
 
 def test_eq1_holds_for_another_radius():
-    params = PlantParams(pulley_radius_m=0.03)
-    model, l0 = build_model(params)
+    params = PlantParams(pulley_radius_m=0.025)
+    model = build_model(params)
+    l0 = model.tendon_length0[0]
     data = mujoco.MjData(model)
     data.qpos[0] = 40 * DEG
     mujoco.mj_forward(model, data)
-    assert data.ten_length[0] - l0 == pytest.approx(0.03 * 40 * DEG, abs=1e-9)
-    assert data.ten_length[1] - l0 == pytest.approx(-0.03 * 40 * DEG, abs=1e-9)
+    assert data.ten_length[0] - l0 == pytest.approx(0.025 * 40 * DEG, abs=1e-9)
+    assert data.ten_length[1] - l0 == pytest.approx(-0.025 * 40 * DEG, abs=1e-9)
 
 
 def test_file_agrees_with_plant_params(rig):
     """rig.xml is usable alone: its values are PlantParams' defaults (the single source)."""
     p = PlantParams()
-    built, _ = build_model(p)
+    built = build_model(p)
     j = rig.joint("pulley")
-    assert rig.jnt_stiffness[j.id] == pytest.approx(p.return_stiffness_nm_per_rad)
+    assert rig.jnt_stiffness[j.id] == 0.0  # the return spring is the joint plugin's
     assert rig.dof_damping[0] == pytest.approx(p.joint_damping_nms_per_rad)
     assert rig.dof_frictionloss[0] == pytest.approx(p.joint_frictionloss_nm)
     assert built.dof_frictionloss[0] == pytest.approx(p.joint_frictionloss_nm)
@@ -123,19 +132,30 @@ def test_file_agrees_with_plant_params(rig):
     np.testing.assert_allclose(rig.site_pos, built.site_pos, atol=1e-12)
     for name in ("anterior", "posterior"):
         a, b = rig.actuator(name), built.actuator(name)
-        assert a.dynprm[0] == pytest.approx(p.valve_tau_fill_s)
         assert a.ctrlrange == pytest.approx([0.0, p.p_max_mpa * MPA])
         assert rig.actuator_delay[a.id] == pytest.approx(p.transport_delay_s)
         np.testing.assert_array_equal(rig.actuator_history[a.id], built.actuator_history[b.id])
-        # the gains in the file are the ones the plant computes for this geometry
-        np.testing.assert_allclose(a.gainprm[:2], b.gainprm[:2], rtol=1e-4)
-        np.testing.assert_allclose(a.biasprm[:1], b.biasprm[:1], rtol=1e-4)
+        assert rig.actuator_plugin[a.id] >= 0 and rig.actuator_actnum[a.id] == 1
+
+
+def test_the_plugins_config_in_the_file_is_plant_params():
+    """Every config attribute of the two plugin instances in rig.xml is the PlantParams
+    default of the field it is named after (the same doubles), and nothing is missing."""
+    spec = mujoco.MjSpec.from_file(str(rig_xml()))
+    got = {pl.plugin_name: pl.config for pl in spec.plugins}
+    for plugin, config in plugin_config(PlantParams()).items():
+        assert set(got[plugin]) == set(config), plugin
+        for key, text in config.items():
+            want = [float(v) for v in text.split()] if key != "joint" else text
+            value = [float(v) for v in got[plugin][key].split()] if key != "joint" else \
+                got[plugin][key]
+            assert value == want, (plugin, key)
 
 
 def test_load_is_added_at_the_load_site():
     p = PlantParams()
-    bare, _ = build_model(p, load_kg=0.0)
-    loaded, _ = build_model(p, load_kg=2.5)
+    bare = build_model(p, load_kg=0.0)
+    loaded = build_model(p, load_kg=2.5)
     assert loaded.body_subtreemass[loaded.body("pulley").id] == pytest.approx(
         bare.body_subtreemass[bare.body("pulley").id] + 2.5)
     d0, d1 = mujoco.MjData(bare), mujoco.MjData(loaded)

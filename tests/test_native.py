@@ -92,7 +92,7 @@ def test_native_loop_equals_the_python_loop_with_noise_and_other_parameters(buil
     """The noise is the Python plant's own draw, so noise on repeats too; the plant's
     parameters reach C field by field."""
     params = dataclasses.replace(PlantParams(), hysteresis_scale=0.4,
-                                 return_saturation_deg=math.inf,
+                                 return_saturation_deg=25.0, return_linear_share=0.5,
                                  hysteresis_weights=(0.7, 0.3),
                                  hysteresis_preslip_m=(5e-4, 2e-3))
     for fields in ({"sensor_noise": True, "seed": 7}, {"params": params, "sensor_noise": False}):
@@ -230,20 +230,13 @@ def test_reproduce_and_sweep_take_the_native_loop_when_it_is_built(built_native,
     assert seen[0].record.meta["engine"] == "native"
 
 
-def test_inputs_the_c_cannot_take_run_on_the_python_loop_said_once(built_native):
-    """20 hysteresis elements are legal for the plant and beyond the C terms' 8."""
-    import warnings
-
-    params = dataclasses.replace(PlantParams(), hysteresis_weights=(0.05,) * 20,
-                                 hysteresis_preslip_m=tuple(1e-5 * (i + 1) for i in range(20)))
-    native._SAID.clear()
-    with warnings.catch_warnings(record=True) as said:
-        warnings.simplefilter("always")
-        runs = [track("sine-0.5hz", cycles=1, warmup_cycles=0, model=PAPER_MODEL,
-                      params=params, engine="auto") for _ in range(2)]
-    assert all("engine" not in r.record.meta for r in runs)  # the Python loop ran them
-    notes = [str(w.message) for w in said if issubclass(w.category, native.NativeFallback)]
-    assert len(notes) == 1 and "hysteresis_weights has 20 elements" in notes[0], notes
+def test_more_slip_elements_than_the_plugin_holds_are_refused_before_any_run():
+    """The muscle plugin holds 8 Maxwell-slip elements: 20 are refused with the plant's
+    parameters, naming the limit, on every loop alike."""
+    with pytest.raises(ConfigError, match="hysteresis_weights has 20 elements; the muscle "
+                                          "plugin holds at most 8"):
+        dataclasses.replace(PlantParams(), hysteresis_weights=(0.05,) * 20,
+                            hysteresis_preslip_m=tuple(1e-5 * (i + 1) for i in range(20)))
 
 
 def test_a_damaged_cached_library_is_built_again_not_loaded(built_native, tmp_path):

@@ -1,4 +1,7 @@
-"""Physics of the MuJoCo plant: dead time, hysteresis, statics, energy, load, robustness."""
+"""Physics of the MuJoCo plant: dead time, hysteresis, statics, settling, load, robustness.
+
+The plugin's terms are checked against the force law's own formulas in
+tests/test_mujoco_plugin.py; here the plant is looked at as a whole."""
 
 from __future__ import annotations
 
@@ -7,12 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from force_law import free_contraction, slip_per_pa, tondu
 
 from pamsim.errors import ConfigError, PhysicsError
 from pamsim.loop import SimIO
 from pamsim.plant import STATE_KEYS, Plant, PlantParams
-from pamsim.plant.pam import MaxwellSlip
-from pamsim.units import DEG, MPA
+from pamsim.units import DEG, INCH, MPA
 
 TS = 0.005
 
@@ -171,8 +174,8 @@ def test_a_delay_between_physics_steps_is_refused():
 
 
 def test_regularised_friction_is_viscous_when_slow_and_coulomb_when_fast():
-    """Joint torque at theta = 0 (spring, hysteresis and force-law remainder all zero):
-    -c omega - F tanh(omega / omega_s), its tangent carried by MuJoCo's damping."""
+    """Passive joint torque at theta = 0 (the spring's is zero there): MuJoCo's viscous
+    damping and the joint plugin's -F tanh(omega / omega_s)."""
     import mujoco
 
     plant = quiet()
@@ -181,9 +184,8 @@ def test_regularised_friction_is_viscous_when_slow_and_coulomb_when_fast():
     for w in (0.02, -0.3, 0.7, 3.0, -10.0):
         plant.reset()
         plant.data.qvel[0] = w
-        plant._apply_python_forces(plant.data.act.tolist())
         mujoco.mj_forward(plant.model, plant.data)
-        torque = plant.data.qfrc_passive[0] + plant.data.qfrc_applied[0]
+        torque = plant.data.qfrc_passive[0]
         assert torque == pytest.approx(-c * w - f * math.tanh(w / ws), rel=1e-9, abs=1e-12)
     # slow: a viscous damper of c + F / omega_s; fast: c omega plus a constant F
     assert f * math.tanh(0.02 / ws) == pytest.approx(0.02 * f / ws, rel=1e-3)
@@ -211,25 +213,21 @@ def test_hysteresis_holds_the_joint_short_of_the_balance_by_the_slip_band():
         plant.step_pressures(0.1, 0.3)
     theta = plant.state["theta_deg"]
     free = plant.static_angle_deg(0.1, 0.3)
-    slip = plant.params.slip_per_pa * plant.params.pulley_radius_m * 0.4 * MPA  # both muscles
+    slip = slip_per_pa(plant.params) * plant.params.pulley_radius_m * 0.4 * MPA  # both muscles
     k = (plant.static_torque(free - 0.5, 0.1, 0.3) - plant.static_torque(free + 0.5, 0.1, 0.3))
     band = slip / k  # [deg] (k per degree)
     assert free - 1.05 * band <= theta < free
 
 
-def test_held_pressures_settle_and_energy_does_not_grow():
+def test_held_pressures_settle_from_a_released_angle():
+    """Released at 12 deg with both muscles at P0: the joint returns (every term either
+    stores or dissipates energy: it never swings beyond where it started) and rests
+    near 0, within the slip band."""
     plant = quiet()
-    plant.reset(0.0)
-    rest = plant.energy()  # includes gravity's constant potential (the rig lies flat)
     plant.reset(12.0)
-    energy = [plant.energy() - rest]
-    for _ in range(1000):
-        plant.step_pressures(0.2, 0.2)
-        energy.append(plant.energy() - rest)
-    energy = np.asarray(energy)
-    assert energy[0] > 0.1  # [J]
-    assert np.all(np.diff(energy) <= 1e-4 * energy[0])
-    assert energy[-1] < 0.05 * energy[0]
+    theta = np.array([plant.step_pressures(0.2, 0.2) for _ in range(1000)])
+    assert np.max(np.abs(theta)) <= 12.0
+    assert np.min(theta) > -1.0  # it does not swing through to the other side
     assert abs(plant.state["omega_deg_s"]) < 0.01
     assert abs(plant.state["theta_deg"]) < 3.0  # back near 0, within the hysteresis band
 
@@ -254,16 +252,14 @@ def test_the_stiffness_p0_sets_comes_from_the_muscles():
 
 
 def test_free_contraction_grows_with_pressure_and_table1_sits_just_short_of_it():
-    f = PlantParams().force
-    eps0 = (f.y0_m - f.yn_m) / f.y0_m  # Table 1: 31.8 %
-    e = [f.free_contraction(p * MPA) for p in (0.0, 0.2, 0.4, 0.9)]
+    p = PlantParams()
+    assert p.deflated_length_m == 22 * INCH and p.nominal_length_m == 15 * INCH  # Table 1
+    eps0 = (p.deflated_length_m - p.nominal_length_m) / p.deflated_length_m  # 31.8 %
+    e = [free_contraction(p, x * MPA) for x in (0.0, 0.2, 0.4, 0.9)]
     assert all(a < b for a, b in zip(e, e[1:], strict=False))
     assert e[1] > eps0  # the muscles are taut at P0
     assert e[1] - eps0 < 0.01  # ... within a percent of contraction of going slack
-    assert f.tension(0.2 * MPA, f.yn_m) > 0.0
-    y_f = f.y0_m * (1.0 - e[1])
-    assert f.tension(0.2 * MPA, y_f - 1e-4) == 0.0  # shorter than free: slack
-    assert f.potential(0.2 * MPA, y_f - 1e-3) == pytest.approx(f.potential(0.2 * MPA, y_f))
+    assert tondu(p, p.nominal_length_m, 0.2 * MPA) > 0.0
 
 
 def test_a_slack_muscle_neither_pulls_nor_damps():
@@ -273,13 +269,13 @@ def test_a_slack_muscle_neither_pulls_nor_damps():
     plant.reset()
     for _ in range(400):
         plant.step_pressures(0.2, 0.2, tau_ext=-3.0)  # theta < 0 shortens the anterior
-    f = plant.params.force
+    p = plant.params
     y_a, _ = plant.muscle_lengths()
-    assert f.y0_m - y_a > f.y0_m * f.free_contraction(0.2 * MPA)  # shorter than free
+    y0 = p.deflated_length_m
+    assert y0 - y_a > y0 * free_contraction(p, 0.2 * MPA)  # shorter than free
     assert plant.data.actuator_force[0] == 0.0
     assert plant.data.actuator_force[1] < 0.0  # the posterior still pulls
     assert plant.state["f_a_n"] == 0.0
-    assert plant.model.actuator_gainprm[0, 2] < 0.0  # the damping term is there, clamped
 
 
 def _free_frequency(load_kg: float) -> float:
@@ -305,21 +301,12 @@ def test_load_lowers_the_natural_frequency():
     assert w1 / w0 == pytest.approx(math.sqrt(j0 / (j0 + 2.5 * p.load_arm_m ** 2)), rel=0.02)
 
 
-def _slip_shares(theta_deg: np.ndarray, params: PlantParams) -> tuple[np.ndarray, np.ndarray]:
-    """The Maxwell-slip state ``sum w_i z_i`` of both muscles along a recorded angle
-    trajectory (pamsim.plant.pam's own update on the lengths of eq. 1)."""
-    r = params.pulley_radius_m
-    out = []
-    for sign in (1.0, -1.0):  # anterior y = y_N + R theta, posterior y = y_N - R theta
-        slip = MaxwellSlip(params.hysteresis_weights, params.hysteresis_preslip_m, 1.0)
-        y = sign * r * theta_deg * DEG
-        wz = np.empty(y.size)
-        prev = 0.0
-        for k, yk in enumerate(y):
-            wz[k] = slip.update(yk - prev)
-            prev = yk
-        out.append(wz)
-    return out[0], out[1]
+def _slip_share(plant: Plant, muscle: int) -> float:
+    """``sum w_i z_i`` of a muscle's Maxwell-slip elements, from the plugin's state."""
+    p = plant.params
+    n = len(p.hysteresis_weights)
+    z = plant.data.plugin_state[muscle * (n + 2):muscle * (n + 2) + n]
+    return float(np.dot(p.hysteresis_weights, z))
 
 
 @pytest.mark.slow
@@ -335,11 +322,13 @@ def test_quasi_static_loop_width_grows_with_p0_as_predicted(capsys):
         u = amp * (2 / math.pi) * np.arcsin(np.sin(2 * math.pi * t / period))  # triangle
         plant.reset()
         theta, dp_act, omega = np.empty(n), np.empty(n), np.empty(n)
+        wz = np.empty((n, 2))
         for k in range(n):
             plant.step(float(u[k]))
             s = plant.state
             theta[k], omega[k] = s["theta_deg"], s["omega_deg_s"]
             dp_act[k] = 0.5 * (s["p_p_mpa"] - s["p_a_mpa"])  # the pressure the muscles see
+            wz[k] = _slip_share(plant, 0), _slip_share(plant, 1)
         down = np.flatnonzero((dp_act[:-1] > 0) & (dp_act[1:] <= 0))
         up = np.flatnonzero((dp_act[:-1] < 0) & (dp_act[1:] >= 0))
         up = up[up > down[0]]
@@ -347,18 +336,16 @@ def test_quasi_static_loop_width_grows_with_p0_as_predicted(capsys):
         # prediction: at dP = 0 both muscles hold P0; the joint sits off the frictionless
         # balance by the friction torque against the motion, so the loop is twice that
         # over the static stiffness. Friction: the Maxwell-slip elements (their state
-        # along the recorded path: R slip P0 |sum w z| per muscle; every element slips
-        # once the travel since reversal exceeds twice its pre-slip), the viscous torque
+        # in the plugin: R h A0 P0 |sum w z| per muscle), the viscous torque
         # c |omega| and the regularised joint friction F tanh(|omega| / omega_s)
         k_static = (plant.static_torque(-0.5, p0, p0) - plant.static_torque(0.5, p0, p0))
         k_static /= DEG  # [N m/rad]
         p = plant.params
-        wz_a, wz_p = _slip_shares(theta, p)
         torque = 0.0
         for i in (down[0], up[0]):
             w = abs(omega[i]) * DEG
-            torque += (p.pulley_radius_m * p.slip_per_pa * p0 * MPA
-                       * (abs(wz_a[i]) + abs(wz_p[i])))
+            torque += (p.pulley_radius_m * slip_per_pa(p) * p0 * MPA
+                       * (abs(wz[i, 0]) + abs(wz[i, 1])))
             torque += p.joint_damping_nms_per_rad * w
             # both muscles taut at dP = 0: their damping b P0 each, R^2 at the joint
             torque += p.pulley_radius_m ** 2 * p.muscle_damping_ns_per_m_mpa * 2 * p0 * w
@@ -457,18 +444,3 @@ def test_non_numeric_arguments_are_value_errors(kwargs):
 def test_hysteresis_weights_must_be_shares():
     with pytest.raises(ConfigError, match="sum"):
         PlantParams(hysteresis_weights=(1.0, 1.0, 1.0))
-
-
-def test_python_part_at_control_rate_matches_physics_rate():
-    # holding the muscles' tangents (in length and pressure) and the hysteresis over a
-    # period's physics steps changes the response by about what the sensor resolves
-    u = 0.6 * np.sin(2 * np.pi * 0.5 * np.arange(2000) * 0.005)
-    runs = {}
-    for rate in ("control", "physics"):
-        plant = Plant(sensor_noise=False, python_rate=rate)
-        plant.reset()
-        runs[rate] = np.array([plant.step(float(x)) for x in u])
-    assert np.max(np.abs(runs["control"])) > 10.0
-    assert np.max(np.abs(runs["control"] - runs["physics"])) < 0.05
-    with pytest.raises(ConfigError, match="python_rate"):
-        Plant(python_rate="sometimes")

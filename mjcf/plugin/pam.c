@@ -7,7 +7,9 @@
  * pamsim.muscle (actuator, one instance for any number of muscle actuators, one
  * activation each: the muscle's pressure [Pa]):
  *   valve    the command, delayed by the actuator's own `delay` (MuJoCo's history
- *            buffer), clamped to ctrlrange, fills the muscle through a first-order lag
+ *            buffer; until the first command has come through, the valve holds the
+ *            pressure: at rest for all past time), clamped to ctrlrange, fills the
+ *            muscle through a first-order lag
  *            with valve_tau_fill_s, or exhausts it with valve_tau_exhaust_s when it is
  *            below the pressure; the lag is integrated exactly over each physics step
  *            for the step's command (act_dot chosen so that MuJoCo's Euler step lands
@@ -322,12 +324,17 @@ static void muscle_reset(const mjModel *m, mjtNum *plugin_state, void *plugin_da
     mju_zero(plugin_state, m->plugin_statenum[instance]);
 }
 
-/* the delayed command of actuator id, clamped to its ctrlrange [Pa] */
-static double delayed_command(const mjModel *m, const mjData *d, int id)
+/* the delayed command of actuator id, clamped to its ctrlrange [Pa]; until the first
+ * command has come through the delay (time < delay), the valve holds the pressure p it
+ * has: the muscle was at rest there for all past time */
+static double delayed_command(const mjModel *m, const mjData *d, int id, double p)
 {
     mjtNum buf[1];
-    const mjtNum *v = mj_readCtrl(m, d, id, d->time, buf, m->actuator_history[2 * id + 1]);
-    double u = v != NULL ? v[0] : buf[0];
+    const mjtNum *v;
+    double u;
+    if (m->actuator_history[2 * id] > 0 && d->time < m->actuator_delay[id]) return p;
+    v = mj_readCtrl(m, d, id, d->time, buf, m->actuator_history[2 * id + 1]);
+    u = v != NULL ? v[0] : buf[0];
     if (m->actuator_ctrllimited[id]) {
         if (u < m->actuator_ctrlrange[2 * id]) u = m->actuator_ctrlrange[2 * id];
         if (u > m->actuator_ctrlrange[2 * id + 1]) u = m->actuator_ctrlrange[2 * id + 1];
@@ -342,7 +349,7 @@ static void muscle_act_dot(const mjModel *m, mjData *d, int instance)
     int i;
     for (i = 0; i < mi->nact; i++) {
         int id = mi->act[i], adr = m->actuator_actadr[id];
-        double u = delayed_command(m, d, id), p = d->act[adr];
+        double p = d->act[adr], u = delayed_command(m, d, id, p);
         double tau = u >= p ? mi->tau_fill : mi->tau_exhaust;  /* fill or exhaust */
         /* exact first-order lag over the step for a held command, as an Euler rate */
         d->act_dot[adr] = (u - p) * -expm1(-h / tau) / h;

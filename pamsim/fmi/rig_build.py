@@ -4,11 +4,12 @@ PAMRig.fmu holds
 
 - ``resources/PAMRig.mjb``: the rig's model compiled by
   :func:`pamsim.plant.build_model` from ``mjcf/rig.xml`` and the plant parameters, in
-  MuJoCo's binary format. It is the Python plant's model exactly, including the
-  actuator gains that ``build_model`` sets after compiling (an MJCF written back
-  from the spec would lose them, and its printed numbers would round), and it is
-  read by the same libmujoco that wrote it;
-- ``binaries/<platform>/PAMRig.so`` (the rig's C terms, fmu/pamrig.c, the FMI layer)
+  MuJoCo's binary format. It is the Python plant's model exactly (an MJCF written
+  back from the spec would round its numbers), and it is read by the same libmujoco
+  that wrote it; its plugin slots are marks the FMU replaces with its process's own
+  (:func:`pamsim.fmi.rig_description.save_model`);
+- ``binaries/<platform>/PAMRig.so`` (the MuJoCo plugins of mjcf/plugin/pam.c, which it
+  registers itself, the host side fmu/pamrig.c, the FMI layer)
   and beside it the ``libmujoco.so`` of the installed mujoco wheel, found through
   ``$ORIGIN``; for win64 (``binaries/win64`` / ``x86_64-windows``, built with the
   mingw-w64 cross compiler) ``PAMRig.dll`` and the ``mujoco.dll`` of PyPI's mujoco-core

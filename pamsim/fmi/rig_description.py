@@ -31,6 +31,7 @@ from ..fmu_sources import rig_variables
 from ..plant.mjcf_model import build_model
 from ..plant.mujoco_plant import PHYSICS_SUBSTEPS, STATE_KEYS
 from ..plant.params import PlantParams
+from ..plant.plugin import plugin_source_digest
 from .description import FMI_LAYER, c_number, config_preamble, description_xml, source_hash
 
 __all__ = ["rig_build_description", "compiled_fields", "field_bounds", "params_header",
@@ -257,8 +258,6 @@ def rig_variables_for(params: PlantParams, ts: float) -> list[dict]:
 
 def rig_token(variables: list[dict], extra: str = "") -> str:
     """Instantiation token over the table, the generated header and the C sources."""
-    from ..plant.plugin import plugin_source_digest
-
     digest = source_hash([rig_variables.MODEL_NAME, variables, extra, plugin_source_digest()],
                          (*RIG_HEADERS, "pamrig.c", "model_rig.c", *FMI_LAYER))
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "pamsim-rig-fmu:" + digest)) + "}"

@@ -26,6 +26,7 @@ from functools import lru_cache
 from ..errors import ConfigError
 from ..trajectories import SINE_AMPLITUDE_DEG, SINE_FREQS_HZ
 from ..units import DEG
+from .mujoco_plant import Plant
 from .params import PlantParams
 
 __all__ = ["max_load_kg", "check_load"]
@@ -44,12 +45,11 @@ def max_load_kg(params: PlantParams | None = None) -> float:
 @lru_cache(maxsize=64)
 def _spare_inertia(p: PlantParams) -> float:
     """Inertia [kg m^2] the muscles could still turn around beyond the rig's own."""
-    from .mujoco_plant import Plant  # the model answers: its plugins hold the force law
-
     a = SINE_AMPLITUDE_DEG * DEG
     w = 2.0 * math.pi * min(SINE_FREQS_HZ)
     r = p.pulley_radius_m
-    # the anterior muscle at full pressure, the posterior empty, at rest at theta = A
+    # the anterior muscle at full pressure, the posterior empty, at rest at theta = A (the
+    # model answers: its plugins hold the force law and the spring)
     pull_back = -Plant(sensor_noise=False, params=p).static_torque(
         SINE_AMPLITUDE_DEG, p.p_max_mpa, 0.0)
     # a uniform bar about its end, and the pulley as a disc

@@ -37,6 +37,9 @@ PHYSICS_SUBSTEPS = 5
 STATE_KEYS = ("theta_deg", "omega_deg_s", "p_a_cmd_mpa", "p_p_cmd_mpa", "p_a_mpa",
               "p_p_mpa", "f_a_n", "f_p_n", "l_a_m", "l_p_m")
 
+#: Largest magnitude of a dP taken by the inline eq. 3 (anything finite) [MPa].
+_BIG = 1.0e308
+
 #: Potentiometer noise samples drawn at a time (speed; the sequence is the same).
 _NOISE_BLOCK = 4096
 
@@ -164,6 +167,11 @@ class Plant:
     def step(self, delta_p_mpa: float, tau_ext: float = 0.0) -> float:
         """Apply ``dP`` split by eq. 3 (and an external joint torque ``tau_ext`` [N m]) for
         one period ``ts``; measured angle after it [deg]."""
+        dp = delta_p_mpa
+        if type(dp) is float and -_BIG < dp < _BIG:  # eq. 3 of a finite float, inline
+            p0, p_max = self.p0_mpa, self.params.p_max_mpa
+            return self._advance(min(max(p0 - dp, 0.0), p_max), min(max(p0 + dp, 0.0), p_max),
+                                 tau_ext)
         p_a, p_p = split(delta_p_mpa, self.p0_mpa, self.params.p_max_mpa)
         return self.step_pressures(p_a, p_p, tau_ext)
 
@@ -173,6 +181,10 @@ class Plant:
         p_max = self.params.p_max_mpa
         p_a = _check_pressure("anterior", p_a_mpa, p_max)
         p_p = _check_pressure("posterior", p_p_mpa, p_max)
+        return self._advance(p_a, p_p, tau_ext)
+
+    def _advance(self, p_a: float, p_p: float, tau_ext) -> float:
+        """One period with checked pressures [MPa]; the measured angle after it."""
         d = self.data
         d.qfrc_applied[0] = as_float("tau_ext", tau_ext, "N m") if tau_ext else 0.0
         self._cmd = (p_a, p_p)
@@ -308,14 +320,11 @@ class Plant:
 
 
 def _rest(mj, m, d, theta_rad: float, p0_pa: float) -> None:
-    """``d`` at rest at ``theta_rad`` with both muscles at ``p0_pa`` for all past time (their
-    commands' history too) and the slip elements relaxed, forwarded."""
+    """``d`` at rest at ``theta_rad`` with both muscles at ``p0_pa`` and the slip elements
+    relaxed, forwarded (the keyframe ``home`` of rig.xml at Table 1's P0: the valves hold
+    that pressure until the first command has come through the delay)."""
     mj.mj_resetData(m, d)
     d.qpos[0] = theta_rad
     d.ctrl[:] = p0_pa
     d.act[:] = p0_pa
-    for i in range(m.nu):
-        n = int(m.actuator_history[i, 0])
-        if n:
-            mj.mj_initCtrlHistory(m, d, i, None, np.full((n, 1), p0_pa))
     mj.mj_forward(m, d)

@@ -39,17 +39,21 @@ __all__ = ["controller_step_us", "closed_loop", "run",
 
 #: The speed targets the project set itself: a Python step well inside the 5 ms
 #: period, an FMU cheap enough for a 200 Hz master, a plant 100x faster than real
-#: time and within 3x of MuJoCo's own step, reproduce in 15 s on 2 cores and within
+#: time, ``Plant.step`` within 1.3x of MuJoCo's own step of the same model (the rig's
+#: physics is MuJoCo's, plugins included: what is left is the DAQ's model and the
+#: checks), the Python closed loop within 2x, reproduce in 15 s on 2 cores and within
 #: 1.5x of its floor (its simulated time at the native loop's speed over its workers),
 #: and a recording costing less than a fifth of the run it records.
 TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us": 15.0,
-           "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 3.0, "reproduce_wall_s_2": 15.0,
+           "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 2.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
-           "native_loop_vs_mujoco": 1.3, "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
+           "native_loop_vs_mujoco": 1.2, "plant_step_vs_mujoco": 1.3,
+           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
-             "closed_loop_vs_mujoco", "native_loop_rtf", "native_loop_vs_mujoco",
-             "reproduce_wall_s", "reproduce_vs_floor", "sweep_vs_floor")
+             "closed_loop_vs_mujoco", "plant_step_vs_mujoco", "native_loop_rtf",
+             "native_loop_vs_mujoco", "reproduce_wall_s", "reproduce_vs_floor",
+             "sweep_vs_floor")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -154,6 +158,7 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
            "fmu_dostep_us": fmu["fmu_dostep_us"],
            "closed_loop_rtf": loop["closed_loop_rtf"],
            "closed_loop_vs_mujoco": loop["closed_loop_vs_mujoco"],
+           "plant_step_vs_mujoco": plant["cost_over_bare"],
            "native_loop_rtf": native["native_loop_rtf"],
            "native_loop_vs_mujoco": native["native_loop_vs_mujoco"],
            "reproduce_wall_s": rep,
@@ -192,6 +197,9 @@ def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         ("closed loop / bare mj_step", f"{res['closed_loop_vs_mujoco']:.2f}",
          f"<= {T['closed_loop_vs_mujoco']:g}",
          _verdict(res["closed_loop_vs_mujoco"], T["closed_loop_vs_mujoco"])),
+        ("Plant.step (no controller) / bare mj_step", f"{res['plant_step_vs_mujoco']:.2f}",
+         f"<= {T['plant_step_vs_mujoco']:g}",
+         _verdict(res["plant_step_vs_mujoco"], T["plant_step_vs_mujoco"])),
         ("native closed loop, sine-0.5hz, real-time factor", f"{res['native_loop_rtf']:.0f}x",
          f">= {T['native_loop_rtf']:g}x",
          _verdict(res["native_loop_rtf"], T["native_loop_rtf"], True)),
