@@ -95,6 +95,22 @@ def test_validate_fmu_reports_no_problems(rig_built, version):
 
 
 @pytest.mark.parametrize("version", (2, 3))
+def test_no_start_value_or_output_is_infinite(rig_built, version):
+    """Importers refuse infinite values (OMSimulator: "getReal returned +/-inf"): every
+    start value is finite, and so is every output before, at and after initialisation."""
+    import fmpy
+
+    md = fmpy.read_model_description(str(_path(rig_built, version)))
+    for v in md.modelVariables:
+        if v.start is not None and v.type in ("Real", "Float64"):
+            assert math.isfinite(float(v.start)), v.name
+    res = fmpy.simulate_fmu(str(_path(rig_built, version)), stop_time=0.5,
+                            output_interval=TS, start_values={"dP": 0.3})
+    for name in res.dtype.names:
+        assert np.all(np.isfinite(res[name])), name
+
+
+@pytest.mark.parametrize("version", (2, 3))
 def test_parameters_are_plantparams_fields_with_description_and_unit(rig_built, version):
     import fmpy
 

@@ -1,7 +1,9 @@
 """The plant: the MuJoCo rig, the paper's linear model as a plant, and their parameters.
 
 - :mod:`.params`: :class:`PlantParams`, every physical parameter and its source;
-- :mod:`.pam`: the muscles' force law and Maxwell-slip hysteresis;
+- :mod:`.plugin`: the MuJoCo plugin library that carries the rig's physics
+  (``mjcf/plugin/pam.c``): found, built on first use, checked against MuJoCo, loaded;
+- :mod:`.mjcf_model`: ``mjcf/rig.xml`` compiled with a set of parameters;
 - :mod:`.mujoco_plant`: :class:`Plant`, the MuJoCo rig stepped once per control period;
 - :mod:`.linear`: :class:`LinearPlant`, eq. 4 as a plant (mismatch, noise);
 - :mod:`.factory`: :class:`PlantFactory`, fresh plants for runs in worker processes;
