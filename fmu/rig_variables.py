@@ -117,10 +117,12 @@ RUN_VARIABLES = [
        "Posterior muscle pressure at the end of the step (behind delay and valve lag)",
        state="p_p_mpa"),
     _v("F_A", 27, "real", "output", "discrete", None, "N", "f_a_n",
-       "Anterior muscle force at the end of the step (force law and hysteresis)",
+       "Anterior muscle tension over the last physics step of the period (force law, "
+       "braid friction, damping; 0 when slack)",
        state="f_a_n"),
     _v("F_P", 28, "real", "output", "discrete", None, "N", "f_p_n",
-       "Posterior muscle force at the end of the step (force law and hysteresis)",
+       "Posterior muscle tension over the last physics step of the period (force law, "
+       "braid friction, damping; 0 when slack)",
        state="f_p_n"),
     _v("L_A", 29, "real", "output", "discrete", None, "m", "l_a_m",
        "Anterior muscle length at the end of the step (eq. 1)", state="l_a_m"),
