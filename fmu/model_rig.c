@@ -182,8 +182,8 @@ static mjModel *load_model(pamfmu *inst, const char *path)
         || !mjp_getPlugin(PAMSIM_MUSCLE_PLUGIN, &slots[0])
         || !mjp_getPlugin(PAMSIM_JOINT_PLUGIN, &slots[1])) {
         PAMFMU_LOG_ERROR(inst, "pamsim's MuJoCo plugins could not be registered (MuJoCo %s "
-                         "running, the FMU was built for %s)", mj_versionString(),
-                         PAMRIG_MUJOCO_VERSION);
+                         "running, the FMU was built for %s; or the process holds another "
+                         "version of them)", mj_versionString(), PAMRIG_MUJOCO_VERSION);
         return NULL;
     }
     f = fopen(path, "rb");

@@ -291,6 +291,9 @@ static int muscle_init(const mjModel *m, mjData *d, int instance)
             return -1;
         }
         if (m->plugin_statenum[instance] != n * muscle_state_size(&mi->law)) {
+            mju_warning("pamsim.muscle: instance %d has %d state numbers, expected %d (a model "
+                        "compiled with another version of the plugin?)", instance,
+                        m->plugin_statenum[instance], n * muscle_state_size(&mi->law));
             free(mi);
             return -1;
         }
@@ -510,6 +513,24 @@ static int registered(const char *name)
     return mjp_getPlugin(name, &slot) != NULL;
 }
 
+/* whether the plugin registered under name has these attributes */
+static int same_attributes(const char *name, const char *const *attrs, int n)
+{
+    int slot = -1, i;
+    const mjpPlugin *p = mjp_getPlugin(name, &slot);
+    if (p == NULL || p->nattribute != n) return 0;
+    for (i = 0; i < n; i++) {
+        if (strcmp(p->attributes[i], attrs[i]) != 0) return 0;
+    }
+    return 1;
+}
+
+int pamsim_plugins_compatible(void)
+{
+    return same_attributes(PAMSIM_MUSCLE_PLUGIN, MUSCLE_ATTRS, N_MUSCLE_ATTRS)
+           && same_attributes(PAMSIM_JOINT_PLUGIN, JOINT_ATTRS, N_JOINT_ATTRS);
+}
+
 int pamsim_register_plugins(void)
 {
     mjpPlugin p;
@@ -548,7 +569,7 @@ int pamsim_register_plugins(void)
         p.compute = joint_compute;
         mjp_registerPlugin(&p);
     }
-    return 0;
+    return pamsim_plugins_compatible() ? 0 : -1;
 }
 
 #ifndef PAMSIM_PLUGIN_NO_LIB_INIT

@@ -50,8 +50,13 @@ typedef struct {
 } pamsim_joint_law;
 
 /* Register pamsim.muscle and pamsim.joint unless already registered; -1 when this
- * file was compiled against another MuJoCo version than the one running. */
+ * file was compiled against another MuJoCo version than the one running, or when the
+ * plugins registered under these names (another copy, loaded first) have other
+ * attributes than this file's. */
 PAMSIM_PLUGIN_API int pamsim_register_plugins(void);
+
+/* 1 if the registered pamsim plugins have this file's attributes. */
+int pamsim_plugins_compatible(void);
 
 /* The force law's coefficients from the PlantParams fields (Tondu and Lopez 2000:
  * A0 = pi d^2 / 4, a = 3 / tan^2 alpha0, b = 1 / sin^2 alpha0); slip and damping
