@@ -72,8 +72,11 @@ class FakeRig:
     ``pot_volts`` is the potentiometer's voltage (a number, or ``f(rig) -> V``);
     the monitor inputs echo the last output command scaled from 0-10 V to
     ``monitor_range_v``. ``hwtsp_supported=False`` makes hardware-timed single point
-    fail at ``cfg_samp_clk_timing`` (as on USB devices); ``hw_period_s`` paces reads
-    of a hardware-timed task in real time.
+    fail at ``cfg_samp_clk_timing`` (as on USB devices); ``hw_pacing`` paces reads
+    of a hardware-timed task in real time. Faults are injected by count:
+    ``fail_write_after`` (writes fail from that many on: a dead USB link),
+    ``fail_read_after``, ``stall_at_read`` with ``stall_s``, ``removed_after`` (every
+    call fails, as when the chassis is unplugged).
     """
 
     pot_volts: Any = 2.5
@@ -81,10 +84,24 @@ class FakeRig:
     hwtsp_supported: bool = True
     hw_pacing: bool = True
     fail_write_after: int | None = None
+    #: reads from this count on raise DaqError (a read failure)
+    fail_read_after: int | None = None
+    #: the read with this count blocks ``stall_s`` [s] before it returns (a DAQ stall)
+    stall_at_read: int | None = None
+    stall_s: float = 0.0
+    #: I/O calls (reads and writes) from this count on raise DaqError as a removed
+    #: device does (stopping a task too)
+    removed_after: int | None = None
+    io_calls: int = 0
     events: list[tuple] = field(default_factory=list)
     tasks: list[FakeTask] = field(default_factory=list)
     writes: list[tuple[str, list[float]]] = field(default_factory=list)
     reads: int = 0
+
+    def removed(self) -> bool:
+        """Count one I/O call; True once the device is gone."""
+        self.io_calls += 1
+        return self.removed_after is not None and self.io_calls > self.removed_after
 
     def ao_writes(self) -> list[list[float]]:
         return [data for _, data in self.writes]
@@ -184,6 +201,8 @@ class FakeTask:
 
     def stop(self):
         self._check_open()
+        if self._rig.removed_after is not None and self._rig.io_calls > self._rig.removed_after:
+            raise DaqError("Device identifier is invalid (the device was removed)", -200220)
         self.running = False
         self._rig.events.append(("stop", self.name))
 
@@ -200,6 +219,13 @@ class FakeTask:
 
     def read(self, number_of_samples_per_channel=NUM_SAMPLES_UNSET, timeout=10.0):
         self._check_open()
+        rig = self._rig
+        if rig.removed():
+            raise DaqError("Device identifier is invalid (the device was removed)", -200220)
+        if rig.fail_read_after is not None and rig.reads >= rig.fail_read_after:
+            raise DaqError("Onboard device memory overflow: samples were lost", -200361)
+        if rig.stall_at_read is not None and rig.reads == rig.stall_at_read:
+            time.sleep(rig.stall_s)
         ai = [c for c in self._channels if c.kind == "ai"]
         if not ai:
             raise DaqError(f"task {self.name!r} has no input channels", -200478)
@@ -223,6 +249,8 @@ class FakeTask:
         if len(values) != len(ao):
             raise DaqError(f"write of {len(values)} values to {len(ao)} channels", -200524)
         rig = self._rig
+        if rig.removed():
+            raise DaqError("Device identifier is invalid (the device was removed)", -200220)
         if rig.fail_write_after is not None and len(rig.writes) >= rig.fail_write_after:
             raise DaqError("simulated device removal", -50405)
         for value, ch in zip(values, ao, strict=True):

@@ -15,7 +15,7 @@ from ..outputs import mark
 from ..rig.config import load_config, write_calibration
 from ..rig.daq import DriverMissing, NIDaqIO
 from ..rig.runner import DEFAULT_CALIBRATION_SAMPLES, DRY_PLANTS, EXIT_SAFETY_STOP, calibrate
-from ..rig.session import RIG_STEP_TIMEOUT_S, DryRun, run_on_rig
+from ..rig.session import RIG_STEP_TIMEOUT_S, DryRun, run_on_rig, vent_said
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from .common import (
     add_controller_arg,
@@ -66,8 +66,10 @@ def _keep_partial(args, exc: BaseException) -> None:
 
 
 def _report(args, result) -> int:
-    for problem in result.warnings:
-        print(f"pamsim rig run: WARNING: {problem}; check the valves by hand", file=sys.stderr)
+    if result.vented:  # else the last line says the valves could not be vented, and why
+        for problem in result.warnings:
+            print(f"pamsim rig run: WARNING: {problem}; check the valves by hand",
+                  file=sys.stderr)
     t = result.timing
     if t is not None:
         print(f"timing: {t['periods']} periods, {t['overruns']} overruns, late mean "
@@ -76,11 +78,20 @@ def _report(args, result) -> int:
         print(f"log: {result.log_path}")
     if result.stop is not None:
         _record_rerun(args, result.plant, result.record, f"SafetyStop: {result.stop}")
-        print(f"pamsim rig run: SAFETY STOP (vented to '{result.safe_state}'): "
-              f"{result.stop}", file=sys.stderr)
+        if result.vented:
+            print(f"pamsim rig run: SAFETY STOP (vented to '{result.safe_state}'): "
+                  f"{result.stop}", file=sys.stderr)
+        else:
+            print(f"pamsim rig run: SAFETY STOP: {result.stop}; the valves could NOT be "
+                  f"vented: they may still be pressurised; check them by hand and close "
+                  f"the supply", file=sys.stderr)
         return EXIT_SAFETY_STOP
     print(f"RMSTE {result.rmste_deg:.3f} deg, MTE {result.mte_deg:.3f} deg")
     _record_rerun(args, result.plant, result.record, None)
+    if not result.vented:  # the run completed, and its closing vent failed
+        print(f"pamsim rig run: error: the run completed, but "
+              f"{vent_said(result.safe_state, False, result.warnings)}", file=sys.stderr)
+        return 1
     return 0
 
 

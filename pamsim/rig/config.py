@@ -23,7 +23,7 @@ from ..pressure import P0_MPA, P_MAX_MPA
 __all__ = ["RigConfig", "LoopConfig", "SensorConfig", "CalibrationConfig", "ValveConfig",
            "SafetyConfig", "LogConfig", "load_config", "parse_config", "validate",
            "dump_config", "write_calibration", "PACING_MODES", "SAFE_STATES", "TERMINALS",
-           "VALVE_COMMAND_RANGE_V"]
+           "VALVE_COMMAND_RANGE_V", "MAX_LATE_S"]
 
 #: Ways the loop can be paced (docs/rig.md, "Pacing").
 PACING_MODES = ("auto", "hardware", "software")
@@ -36,6 +36,10 @@ TERMINALS = ("DEFAULT", "DIFF", "RSE", "NRSE", "PSEUDO_DIFF")
 #: voltage-input models take 0-5 V or 0-10 V (SMC ITV catalogue), and the
 #: cDAQ AO modules (NI 9263/9264) span +-10 V, so 0-10 V is the widest safe window.
 VALVE_COMMAND_RANGE_V = (0.0, 10.0)
+#: The most ``[loop].max_late_s`` may be [s]: a period that late means the angle went
+#: unread and the valves held their last command that long, the limit a user's
+#: controller step gets on the rig twice over.
+MAX_LATE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -44,13 +48,16 @@ class LoopConfig:
 
     ``ts_s`` [s] (Section 4.1: 5 ms); ``pacing`` one of :data:`PACING_MODES`;
     a period that ends more than ``overrun_tolerance_s`` [s] after its deadline is an
-    overrun, and ``max_consecutive_overruns`` of them in a row stop the run.
+    overrun, and ``max_consecutive_overruns`` of them in a row (a period missed whole
+    counts as one) stop the run, as does one period that ends more than ``max_late_s``
+    [s] late (at most :data:`MAX_LATE_S`).
     """
 
     ts_s: float = PAPER_TS
     pacing: str = "auto"
     overrun_tolerance_s: float = 0.5 * PAPER_TS
     max_consecutive_overruns: int = 5
+    max_late_s: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -244,6 +251,10 @@ def validate(cfg: RigConfig) -> list[str]:
     if not 0 < lp.overrun_tolerance_s <= lp.ts_s:
         p.append(f"[loop].overrun_tolerance_s: must be in (0, ts_s={lp.ts_s}] s, got "
                  f"{lp.overrun_tolerance_s!r}")
+    if not lp.overrun_tolerance_s < lp.max_late_s <= MAX_LATE_S:
+        p.append(f"[loop].max_late_s: must be more than overrun_tolerance_s="
+                 f"{lp.overrun_tolerance_s} s and at most {MAX_LATE_S:g} s, got "
+                 f"{lp.max_late_s!r}")
     if lp.max_consecutive_overruns < 1:
         p.append(f"[loop].max_consecutive_overruns: must be >= 1, got "
                  f"{lp.max_consecutive_overruns!r}")

@@ -28,6 +28,7 @@ from ..errors import ConfigError, SafetyStop
 from ..protocols import ActuatorIO
 from .clock import IntervalMeter, SoftwareClock
 from .config import RigConfig
+from .safety import ReadFailure
 
 __all__ = ["NIDaqIO", "import_nidaqmx", "DriverMissing", "NO_DRIVER_HINT"]
 
@@ -226,7 +227,12 @@ class NIDaqIO(ActuatorIO):
         self._write_ao(p_anterior_mpa, p_posterior_mpa)
         if self.pacing == "hardware":
             self._meter.busy_end()
-            self._sample = self._read_ai()  # blocks until the next sample clock
+            try:
+                self._sample = self._read_ai()  # blocks until the next sample clock
+            except (SafetyStop, ReadFailure):
+                raise
+            except Exception as exc:  # noqa: BLE001 - said as the read it is, not a write
+                raise ReadFailure(f"{type(exc).__name__}: {exc}") from exc
             self._meter.tick()
         else:
             self._clock.wait()

@@ -63,6 +63,17 @@ def _fmt(value: Any) -> str:
     return f"{x:.10g}"
 
 
+def _finite(value):
+    """``value`` with every float that is not finite, at any depth, made None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Mapping):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 class CsvLogger:
     """Append rows to a CSV file, flushing whole lines at least every ``flush_interval_s``.
 
@@ -95,6 +106,9 @@ class CsvLogger:
         self._pending: list[str] = []
         self.rows = 0
         self.meta: dict[str, Any] = dict(meta or {})
+        #: the first write that failed (its footer says so), or None
+        self.write_error: OSError | None = None
+        self._written = 0  # rows in the file (the header not counted)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | (os.O_TRUNC if replace else os.O_EXCL)
         try:
@@ -106,20 +120,37 @@ class CsvLogger:
         self._last_flush = self._clock()
         self._write_meta()
 
-    def _write_all(self, data: bytes) -> None:
+    def _write_all(self, data: bytes) -> int:
+        """Write ``data``, whole lines, and return the lines written; on a failure (a
+        full disk takes part of a write) cut the file back to its last whole line and
+        raise naming the file: no row is left cut mid-number."""
+        start, done = None, 0
         try:
-            view = memoryview(data)
-            while view:
-                n = os.write(self._fd, view)
-                view = view[n:]
+            start = os.fstat(self._fd).st_size
+            while done < len(data):
+                done += os.write(self._fd, data[done:])
             if self.fsync:
                 os.fsync(self._fd)
         except OSError as exc:  # a full disk: say which file
-            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+            keep = data.rfind(b"\n", 0, done) + 1
+            if start is not None:
+                try:
+                    os.ftruncate(self._fd, start + keep)
+                except OSError:
+                    pass
+            self._written += data.count(b"\n", 0, keep)
+            error = OSError(exc.errno, exc.strerror, str(self.path))
+            if self.write_error is None:
+                self.write_error = error
+            raise error from None
+        return data.count(b"\n")
 
     def _write_meta(self) -> None:
+        # valid JSON: a number that is not finite (a mean of no periods) is null
+        text = json.dumps(_finite(self.meta), indent=1, sort_keys=True, default=str,
+                          allow_nan=False)
         with replacing(meta_path(self.path)) as tmp:
-            tmp.write_text(json.dumps(self.meta, indent=1, sort_keys=True, default=str))
+            tmp.write_text(text)
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Add one row (a mapping from column name to value)."""
@@ -135,7 +166,7 @@ class CsvLogger:
         if self._pending and self._fd is not None:
             data = "".join(self._pending).encode()
             self._pending.clear()
-            self._write_all(data)
+            self._written += self._write_all(data)
         self._last_flush = self._clock()
 
     def close(self, footer: Mapping[str, Any] | None = None) -> None:
@@ -153,9 +184,10 @@ class CsvLogger:
             os.close(self._fd)
             self._fd = None
         self.meta.update(footer or {})
-        self.meta["rows"] = self.rows
-        if error is not None:
-            self.meta["write_error"] = f"{error.strerror or error} ({error.filename})"
+        self.meta["rows"] = self._written
+        failed = self.write_error
+        if failed is not None:
+            self.meta["write_error"] = f"{failed.strerror or failed} ({failed.filename})"
         self._write_meta()
         if error is not None:
             raise error

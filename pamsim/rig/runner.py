@@ -27,7 +27,7 @@ from .logger import CsvLogger
 from .safety import GuardedController, SafetyLayer
 
 __all__ = ["build_controller", "build_dry_io", "dry_plant", "calibrate", "run_rig",
-           "EXIT_SAFETY_STOP",
+           "vent_outcome", "EXIT_SAFETY_STOP",
            "MIN_CALIBRATION_DV", "DEFAULT_CALIBRATION_SAMPLES", "DRY_PLANTS"]
 
 #: Exit code of a run the safety layer stopped.
@@ -100,19 +100,43 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
 
     Returns ``(record, safety, stop)`` where ``stop`` is the :class:`SafetyStop` that
     ended the run early (``record`` then holds the periods before it, marked partial),
-    or None. The log must be a new file. Any other end (an exception, Ctrl-C, SIGTERM)
-    vents through the safety layer, writes the log's footer (``status``
-    ``interrupted``, ``terminated`` or ``error: ...``) and raises.
+    or None. The log must be a new file. Any other end (an exception, Ctrl-C, SIGTERM,
+    a refusal before the first period) vents through the safety layer, closes
+    ``base_io``, writes the log's footer (``status`` ``interrupted``, ``terminated`` or
+    ``error: ...``) and raises, the vent's outcome on the exception
+    (:func:`vent_outcome`). The footer says whether the valves were vented (``vented``)
+    and what failed (``vent_errors``).
     """
     base_io = as_actuator(base_io)
     safety = SafetyLayer(base_io, cfg)
-    ctl = GuardedController(controller, safety)
-    info = {**_run_info(cfg, trajectory, n_steps, base_io), **(meta or {})}
     logger = None
-    if log_path is not None:  # a new file: the log of an earlier run is never replaced
-        logger = CsvLogger(log_path, extra_columns=_extra_names(base_io),
-                           flush_interval_s=cfg.log.flush_interval_s, fsync=cfg.log.fsync,
-                           meta=info, replace=False)
+    status = "completed"
+    try:
+        ctl = GuardedController(controller, safety)
+        info = {**_run_info(cfg, trajectory, n_steps, base_io), **(meta or {})}
+        if log_path is not None:  # a new file: the log of an earlier run is never replaced
+            logger = CsvLogger(log_path, extra_columns=_extra_names(base_io),
+                               flush_interval_s=cfg.log.flush_interval_s,
+                               fsync=cfg.log.fsync, meta=info, replace=False)
+        record, stop, status = _run_logged(cfg, trajectory, ctl, safety, base_io, n_steps,
+                                           info, logger)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (Terminated)
+        status = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        _note_vent(exc, safety, base_io)
+        raise
+    except BaseException as exc:
+        status = f"error: {type(exc).__name__}: {exc}"
+        _note_vent(exc, safety, base_io)
+        raise
+    finally:
+        safety.close()  # vents and closes base_io, if the loop did not (idempotent)
+        if logger is not None:
+            _close_log(logger, safety, base_io, status)
+    return record, safety, stop
+
+
+def _run_logged(cfg, trajectory, ctl, safety, base_io, n_steps: int, info: dict, logger):
+    """``(record, stop, status)`` of the loop run with every period logged."""
     last: dict[str, float] = {}
     ref = trajectory.samples(cfg.ts, n_steps + 1)
 
@@ -129,28 +153,34 @@ def run_rig(cfg, trajectory, controller, base_io, n_steps: int, log_path=None,
         out.update(safety.extra_at_write)
         logger.append(out)
 
-    stop = None
-    record = None
-    status = "completed"
     try:
         record = run_loop(ctl, safety, trajectory, n_steps, p0_mpa=cfg.safety.p0_mpa,
                           p_max_mpa=cfg.safety.p_max_mpa, meta=info, on_step=on_step)
     except SafetyStop as exc:
-        stop = exc
-        status = "safety_stop"
-        record = partial_record(exc)  # the periods before the stop
         if logger is not None:
             _log_vented(logger, safety, cfg.ts, ref, last.get("k", -1) + 1)
-    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (Terminated)
-        status = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        raise
-    except BaseException as exc:
-        status = f"error: {type(exc).__name__}: {exc}"
-        raise
-    finally:
-        if logger is not None:
-            _close_log(logger, safety, base_io, status)
-    return record, safety, stop
+        return partial_record(exc), exc, "safety_stop"  # the periods before the stop
+    return record, None, "completed"
+
+
+def vent_outcome(exc: BaseException) -> tuple[bool, list[str]]:
+    """``(vented, errors)`` of the rig run ``exc`` ended: whether the valves' last vent
+    succeeded and what failed venting or closing (``(True, [])`` when not said)."""
+    return getattr(exc, "pamsim_vented", True), list(getattr(exc, "pamsim_vent_errors", []))
+
+
+def _vent_errors(safety, base_io) -> list[str]:
+    return list(safety.vent_errors) + list(getattr(base_io, "close_errors", []))
+
+
+def _note_vent(exc: BaseException, safety, base_io) -> None:
+    """The vent's outcome on ``exc`` (:func:`vent_outcome`), the valves vented first."""
+    safety.close()
+    try:
+        exc.pamsim_vented = safety.vented
+        exc.pamsim_vent_errors = _vent_errors(safety, base_io)
+    except AttributeError:  # an exception type without attributes: nothing kept
+        pass
 
 
 def _run_info(cfg, trajectory, n_steps: int, base_io) -> dict:
@@ -163,12 +193,13 @@ def _run_info(cfg, trajectory, n_steps: int, base_io) -> dict:
 
 
 def _log_vented(logger, safety, ts: float, ref, k: int) -> None:
-    """The log's row of period ``k``, the vented state after a safety stop (when the
-    last measurement is finite and the reference has the period)."""
+    """The log's row of period ``k``, the state after a safety stop (when the last
+    measurement is finite and the reference has the period): the vented state, or the
+    last command when the vent failed (the flags then lack ``vented``)."""
     if math.isfinite(safety.last_y) and k < ref.size:
         p_a, p_p = safety.last_command
-        # the vented state is the same pressure in both muscles: u = 0
-        logger.append({"t": k * ts, "ref": ref[k], "y": safety.last_y, "u": 0.0,
+        # what the valves hold: the vented state is the same pressure in both, u = 0
+        logger.append({"t": k * ts, "ref": ref[k], "y": safety.last_y, "u": 0.5 * (p_p - p_a),
                        "p_a": p_a, "p_p": p_p, "flags": safety.stop_flags,
                        "u_applied": 0.5 * (p_p - p_a)})
 
@@ -178,6 +209,7 @@ def _close_log(logger, safety, base_io, status: str) -> None:
     stats = base_io.timing_stats
     logger.close({"status": status, "stop_reason": safety.stop_reason,
                   "stop_flags": safety.stop_flags, "vent_count": safety.vent_count,
+                  "vented": safety.vented, "vent_errors": _vent_errors(safety, base_io),
                   "timing": stats.as_dict() if stats is not None else {},
                   "ended_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")})
 

@@ -7,13 +7,18 @@ rig, the paced simulated plant in a dry run) and is itself one, so
 - clamps both commanded pressures to ``[0, p_max]`` and limits their rate of change;
 - never lets a NaN or infinite command through: it vents and stops instead;
 - stops on a non-finite angle, an angle outside its limits, a sensor fault raised by
-  the adapter, an I/O error, or ``max_consecutive_overruns`` late periods in a row;
+  the adapter, an I/O error, ``max_consecutive_overruns`` late or missed periods in a
+  row, or one period that ends more than ``max_late_s`` late (a stalled DAQ: for that
+  long nothing read the angle and the valves held their last command);
 - vents to the configured safe state (both muscles at P0, or both empty) at once,
   without waiting for the next period, whenever it stops, and again on ``close()``,
   which :func:`~pamsim.loop.run_loop` calls on every exit (normal end, exception,
   KeyboardInterrupt).
 
-Every stop raises :class:`pamsim.errors.SafetyStop` with a message naming the cause.
+Every stop raises :class:`pamsim.errors.SafetyStop` with a message naming the cause. A
+vent is a vent only when its write succeeded: :attr:`SafetyLayer.vented` says whether
+the last one did, the ``vented`` flag (128) is set only then, and a failed vent's
+error is kept in :attr:`SafetyLayer.vent_errors` and said in the stop's message.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from .config import RigConfig
 
 __all__ = ["SafetyLayer", "GuardedController", "FLAG_NAMES", "CLAMPED", "RATE_LIMITED",
            "OVERRUN", "NONFINITE_COMMAND", "SENSOR_FAULT", "ANGLE_LIMIT", "IO_FAULT",
-           "VENTED", "describe_flags"]
+           "VENTED", "describe_flags", "ReadFailure"]
 
 #: Bits of the ``flags`` column of the rig log.
 CLAMPED = 1  #: a command was clipped to [0, p_max]
@@ -36,11 +41,17 @@ NONFINITE_COMMAND = 8  #: the controller produced NaN or an infinity
 SENSOR_FAULT = 16  #: the angle sensor gave a non-finite or out-of-range value
 ANGLE_LIMIT = 32  #: the angle left its limits
 IO_FAULT = 64  #: the DAQ raised an error
-VENTED = 128  #: the safety layer vented and stopped
+VENTED = 128  #: the safety layer stopped and its vent write succeeded
 
 FLAG_NAMES = {CLAMPED: "clamped", RATE_LIMITED: "rate_limited", OVERRUN: "overrun",
               NONFINITE_COMMAND: "nonfinite_command", SENSOR_FAULT: "sensor_fault",
               ANGLE_LIMIT: "angle_limit", IO_FAULT: "io_fault", VENTED: "vented"}
+
+
+class ReadFailure(Exception):
+    """The sensor's read failed inside an adapter's ``write`` (with hardware pacing the
+    write ends its period in the blocking read of the next clocked sample); the cause is
+    the driver's error. The safety layer says it as the read failure it is."""
 
 
 def describe_flags(flags: int) -> list[str]:
@@ -71,6 +82,7 @@ class SafetyLayer(ActuatorIO):
         self.angle_limits = s.angle_limits_deg
         self.max_step_mpa = s.rate_limit_mpa_per_s * io.ts
         self.max_overruns = cfg.loop.max_consecutive_overruns
+        self.max_late_s = cfg.loop.max_late_s
         # the rate limiter starts from the state the adapter leaves the valves in
         self.last_command = self.safe
         self.last_y = math.nan
@@ -80,6 +92,8 @@ class SafetyLayer(ActuatorIO):
         self.stop_reason = ""
         self.stop_flags = 0
         self.vent_count = 0
+        #: whether the last vent's write succeeded (False before any vent)
+        self.vented = False
         self.vent_errors: list[str] = []
         #: the wrapped actuator's extra signals as they were when the last command
         #: was written (the state at k, like the row the loop records)
@@ -126,6 +140,9 @@ class SafetyLayer(ActuatorIO):
         self.extra_at_write = self.extra()
         try:
             self.io.write(p_a, p_p)
+        except ReadFailure as exc:
+            self.last_command = (p_a, p_p)
+            self._stop(IO_FAULT, f"reading the sensor failed: {exc}", exc.__cause__)
         except SafetyStop as exc:
             self.last_command = (p_a, p_p)
             self._stop(IO_FAULT, str(exc), exc)
@@ -133,16 +150,29 @@ class SafetyLayer(ActuatorIO):
             self.last_command = (p_a, p_p)
             self._stop(IO_FAULT, f"writing the valves failed: {type(exc).__name__}: {exc}", exc)
         self.last_command = (p_a, p_p)
+        self.flags = flags
+        self._check_timing()
+
+    def _check_timing(self) -> None:
+        """Stop on a period later than ``max_late_s``, or on ``max_overruns`` periods in
+        a row that overran or were missed whole (a wait that ends ``late`` after its
+        deadline missed ``late // ts`` periods besides its own)."""
+        late = float(self.io.last_late_s)
         if self.io.last_overrun:
-            flags |= OVERRUN
-            self.consecutive_overruns += 1
+            self.flags |= OVERRUN
+            self.consecutive_overruns += 1 + max(0, int(late // self.ts))
         else:
             self.consecutive_overruns = 0
-        self.flags = flags
+        held = (f"for {1e3 * late:.0f} ms nothing read the angle and the valves held their "
+                f"last command")
+        if late > self.max_late_s:
+            self._stop(OVERRUN, f"a period ended {1e3 * late:.1f} ms late, more than "
+                                f"[loop].max_late_s = {1e3 * self.max_late_s:g} ms ({held})")
         if self.consecutive_overruns >= self.max_overruns:
-            late = 1e3 * float(self.io.last_late_s)
             self._stop(OVERRUN, f"{self.consecutive_overruns} consecutive periods overran "
-                                f"(last {late:.2f} ms late; ts = {1e3 * self.ts:g} ms)")
+                                f"or were missed ([loop].max_consecutive_overruns = "
+                                f"{self.max_overruns}; last {1e3 * late:.2f} ms late; ts = "
+                                f"{1e3 * self.ts:g} ms)")
 
     def extra(self) -> dict[str, float]:
         return self.io.extra()
@@ -158,28 +188,33 @@ class SafetyLayer(ActuatorIO):
             self.io.close()
 
     # -- safety actions ---------------------------------------------------------------
-    def vent(self) -> None:
-        """Command the safe state now, bypassing the rate limit; never raises."""
+    def vent(self) -> bool:
+        """Command the safe state now, bypassing the rate limit; never raises. True when
+        the write succeeded (:attr:`vented`); a failure is kept in :attr:`vent_errors`."""
         self.vent_count += 1
         p_a, p_p = self.safe
         try:
             self.io.write_now(p_a, p_p)
-            self.last_command = (p_a, p_p)
         except Exception as exc:  # noqa: BLE001 - report, the close still runs
             self.vent_errors.append(f"{type(exc).__name__}: {exc}")
+            self.vented = False
+            return False
+        self.last_command = (p_a, p_p)
+        self.vented = True
+        return True
 
     def stop(self, flag: int, reason: str) -> None:
         """Vent and raise :class:`SafetyStop` (for guards outside the I/O path)."""
         self._stop(flag, reason)
 
     def _stop(self, flag: int, reason: str, cause: BaseException | None = None):
-        self.vent()
+        vented = self.vent()
         self.stopped = True
         self.stop_reason = reason
-        self.stop_flags = flag | VENTED
+        self.stop_flags = flag | (VENTED if vented else 0)
         self.flags = self.stop_flags
-        if self.vent_errors:
-            reason += f" (venting also failed: {self.vent_errors[-1]})"
+        if not vented:
+            reason += f" (venting failed too: {self.vent_errors[-1]})"
         raise SafetyStop(reason) from cause
 
 

@@ -8,6 +8,7 @@ dry run on a simulated plant), runs it behind the safety layer and the crash-saf
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -21,9 +22,10 @@ from ..metrics import mte, rmste
 from ..trajectories import DEFAULT_CYCLES, scenario
 from .config import RigConfig, load_config
 from .daq import NIDaqIO
-from .runner import DRY_PLANTS, build_controller, build_dry_io, dry_plant, run_rig
+from .runner import DRY_PLANTS, build_controller, build_dry_io, dry_plant, run_rig, vent_outcome
 
-__all__ = ["run_on_rig", "RigResult", "DryRun", "RigFailure", "RIG_STEP_TIMEOUT_S"]
+__all__ = ["run_on_rig", "RigResult", "DryRun", "RigFailure", "RIG_STEP_TIMEOUT_S",
+           "vent_said"]
 
 #: How long one step of a user's controller may take on the rig (or a dry run) before
 #: the run is ended and vented [s]: the valves hold their last command at most this
@@ -80,6 +82,8 @@ class RigResult:
         The log written.
     warnings : list of str
         Problems met venting or closing (check the valves by hand).
+    vented : bool
+        Whether the valves' last vent succeeded (False: they may still be pressurised).
     timing : dict or None
         The run's timing (periods, overruns, late mean and max [ms]), None unpaced.
     plant : object or None
@@ -96,6 +100,7 @@ class RigResult:
     timing: dict[str, Any] | None = None
     plant: Any = None
     safe_state: str = ""
+    vented: bool = True
 
     @property
     def rmste_deg(self) -> float:
@@ -136,14 +141,28 @@ def _is_daq_error(exc: BaseException) -> bool:
     return type(exc).__module__.split(".")[0] == "nidaqmx"
 
 
+def vent_said(safe_state: str, vented: bool, errors: list[str]) -> str:
+    """What a run's end says of the valves: vented to ``safe_state``, or NOT vented
+    (with the last of ``errors``)."""
+    if vented:
+        return f"the valves were vented to '{safe_state}'"
+    why = f" ({errors[-1]})" if errors else ""
+    return (f"the valves could NOT be vented{why}: they may still be pressurised; check "
+            f"them by hand and close the supply")
+
+
 def _failure(exc: BaseException, cfg: RigConfig, plant) -> BaseException | None:
     """The :class:`RigFailure` a run's exception becomes (the partial record and the
     plant kept on it), or None when it stays itself (input, Ctrl-C, a safety stop)."""
+    vent = vent_said(cfg.safety.safe_state, *vent_outcome(exc))
     if _is_daq_error(exc):
-        new = RigFailure(f"NI-DAQmx failed during the run: {exc}; the valves were vented to "
-                         f"'{cfg.safety.safe_state}'")
+        new = RigFailure(f"NI-DAQmx failed during the run: {exc}; {vent}")
     elif isinstance(exc, PamsimError) and not isinstance(exc, ValueError):
-        new = RigFailure(f"{exc}; the valves were vented to '{cfg.safety.safe_state}'")
+        new = RigFailure(f"{exc}; {vent}")
+    elif isinstance(exc, OSError) and exc.filename:  # the log's disk is full
+        new = RigFailure(f"writing {exc.filename} failed: {exc.strerror or exc} (it "
+                         f"holds the whole rows before the failure); the run was ended "
+                         f"and {vent}")
     else:
         attach_partial(exc, plant=plant)
         return None
@@ -225,18 +244,42 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
     ctl = build_controller(controller, cfg, params, fmu_map, traj.period_s,
                            step_timeout_s=step_timeout_s)
     try:
+        _check_controller(ctl, cfg, n_steps)  # what needs no hardware, before it opens
         opened = _open(cfg, dry_run, confirm)
         if opened is None:
             return None
         io, target, plant = opened
-        (on_start or _quiet)(f"{controller} on {traj.name}, {cycles} cycle(s), {n_steps} "
-                             f"periods of {1e3 * cfg.ts:g} ms, {target}")
-        meta = {"controller": controller, "dry_run": dry_run is not None, "target": target}
-        with _as_rig_failure(cfg, plant):  # vented already: keep what ran, say the vent
-            record, safety, stop = run_rig(cfg, traj, ctl, io, n_steps, log_path, meta)
+        with _closing(io):  # every exit from here closes the tasks
+            (on_start or _quiet)(f"{controller} on {traj.name}, {cycles} cycle(s), "
+                                 f"{n_steps} periods of {1e3 * cfg.ts:g} ms, {target}")
+            meta = {"controller": controller, "dry_run": dry_run is not None,
+                    "target": target}
+            with _as_rig_failure(cfg, plant):  # vented already: keep what ran, say the vent
+                record, safety, stop = run_rig(cfg, traj, ctl, io, n_steps, log_path, meta)
     finally:
         ctl.close()
     return _result(cfg, io, (record, safety, stop), target, log_path, plant)
+
+
+def _check_controller(ctl, cfg: RigConfig, n_steps: int) -> None:
+    """ConfigError for a controller the run cannot take (its period, its preview with
+    the run too long), said before the DAQ opens."""
+    if not math.isclose(float(ctl.ts), cfg.ts, rel_tol=1e-9):
+        raise ConfigError(f"the controller's ts={ctl.ts!r} s does not match the rig's "
+                          f"[loop].ts_s={cfg.ts!r} s")
+    preview = int(ctl.preview)
+    check_run_length(n_steps + preview, cfg.ts, f"{n_steps} periods and the controller's "
+                                                f"preview of {preview}")
+
+
+@contextmanager
+def _closing(io):
+    """``io`` closed (vented, its tasks released) when the block raises; idempotent."""
+    try:
+        yield
+    except BaseException:
+        io.close()
+        raise
 
 
 def _result(cfg: RigConfig, io, ran, target: str, log_path, plant) -> RigResult:
@@ -244,6 +287,6 @@ def _result(cfg: RigConfig, io, ran, target: str, log_path, plant) -> RigResult:
     record, safety, stop = ran
     stats = io.timing_stats
     return RigResult(record, stop, target, None if log_path is None else Path(log_path),
-                     safety.vent_errors + list(io.close_errors),
+                     safety.vent_errors + list(getattr(io, "close_errors", [])),
                      stats.as_dict() if stats is not None and stats.n else None, plant,
-                     cfg.safety.safe_state)
+                     cfg.safety.safe_state, safety.vented)
