@@ -10,6 +10,7 @@ writes to test a folder is removed at once.
 from __future__ import annotations
 
 import errno
+import math
 import os
 import stat
 import tempfile
@@ -21,7 +22,7 @@ from controllers import PAPER_TS
 from .errors import ConfigError
 
 __all__ = ["output_file", "output_dir", "input_file", "read_toml", "check_run_length",
-           "check_workers", "cores", "check_name",
+           "check_workers", "cores", "check_name", "check_timeout", "MAX_TIMEOUT_S",
            "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
            "MAX_TOML_BYTES"]
 
@@ -41,6 +42,10 @@ MAX_WORKERS_PER_CORE = 4
 #: [bytes]: written by hand or by pamsim, they are a few kB; a larger one is not one
 #: of them, and parsing it would take the memory of its every value.
 MAX_TOML_BYTES = 1_000_000
+#: Longest time limit a command takes [s] (``--step-timeout``, a sweep's ``--timeout``):
+#: a day. A run lasts at most :data:`MAX_RUN_S`; a step or a point that takes a day has
+#: hung, and the operating system's clocks take no limit beyond about 9e9 s at all.
+MAX_TIMEOUT_S = 86_400.0
 
 
 def _where(what: str, path) -> str:
@@ -229,3 +234,17 @@ def check_run_length(n_steps: int, ts: float, what: str = "the run") -> None:
         raise ConfigError(f"{what} would last {n_steps * ts:.6g} s ({n_steps} control "
                           f"periods of {1e3 * ts:g} ms), more than a run may last "
                           f"({MAX_RUN_S:g} s, {MAX_RUN_STEPS} periods); run fewer cycles")
+
+
+def check_timeout(value, what: str) -> float:
+    """``value`` if it is a time limit [s] pamsim can wait for: a number above 0 and at
+    most :data:`MAX_TIMEOUT_S`; ConfigError naming ``what`` otherwise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        x = math.nan
+    if not 0 < x <= MAX_TIMEOUT_S:
+        raise ConfigError(f"{what} must be more than 0 s and at most {MAX_TIMEOUT_S:g} s "
+                          f"(a day: a step or a point that takes longer has hung), got "
+                          f"{value!r}")
+    return x

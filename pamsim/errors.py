@@ -1,12 +1,15 @@
-"""Exceptions raised by the testbed."""
+"""Exceptions raised by the testbed, and its notices."""
 
 from __future__ import annotations
+
+import sys
+import warnings
 
 from controllers import MeasurementError, ParameterError
 
 __all__ = ["PamsimError", "ConfigError", "DataError", "PhysicsError", "SafetyStop",
            "ParameterError", "MeasurementError", "as_float", "shown", "shorten",
-           "is_input_error", "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
+           "is_input_error", "notice", "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
 
 #: Longest value a message shows [characters]: a longer one is cut, with its size.
 MAX_SHOWN_CHARS = 80
@@ -80,3 +83,26 @@ def as_float(name: str, value, unit: str = "") -> float:
         suffix = f" {unit}" if unit else ""
         raise ConfigError(f"{name} must be a finite number{suffix}, got {shown(value)}")
     return x
+
+
+def _raises(text: str, category: type[Warning], module: str, lineno: int) -> bool:
+    """Whether the warnings filters would turn this warning into an exception."""
+    for action, message, cat, mod, line in warnings.filters:
+        if ((message is None or message.match(text)) and issubclass(category, cat)
+                and (mod is None or mod.match(module)) and line in (0, lineno)):
+            return action == "error"
+    return False
+
+
+def notice(text: str, category: type[Warning] = UserWarning, stacklevel: int = 2) -> None:
+    """Say one of pamsim's notices (the native loop was built, a run takes the Python
+    loop, an FMU's remarks) as a warning of ``category`` that the warnings filters may
+    show, record or ignore, but never raise: under ``PYTHONWARNINGS=error`` or ``-W
+    error`` it is shown instead, since a notice is not a failure. ``stacklevel`` is
+    :func:`warnings.warn`'s, counted from the caller of ``notice``."""
+    frame = sys._getframe(stacklevel)
+    module, lineno = frame.f_globals.get("__name__", "<string>"), frame.f_lineno
+    if _raises(text, category, module, lineno):
+        warnings.showwarning(category(text), category, frame.f_code.co_filename, lineno)
+        return
+    warnings.warn(text, category, stacklevel=stacklevel + 1)

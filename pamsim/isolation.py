@@ -23,6 +23,7 @@ from typing import Any
 
 from controllers import StepInfo
 
+from .errors import notice
 from .laws import is_builtin, make_controller
 from .plugins import ControllerError
 from .protocols import Controller, as_controller
@@ -36,7 +37,7 @@ __all__ = ["IsolatedController", "controller", "DEFAULT_STEP_TIMEOUT_S", "BUILD_
 #: its libraries; ten seconds is far beyond either and still tells a hang at once.
 DEFAULT_STEP_TIMEOUT_S = 10.0
 #: How long building the controller may take (an import, a factory, an FMU's
-#: instantiation and initialisation) [s].
+#: instantiation and initialisation) [s], or the step's limit when that is longer.
 BUILD_TIMEOUT_S = 60.0
 
 
@@ -106,7 +107,8 @@ class IsolatedController(Controller):
     process; the loop's controller protocol (``preview``, ``ts``, ``step``, ``reset``,
     ``last``, ``close``, and ``u_min``, ``u_max`` when the controller has them).
 
-    ``step_timeout_s`` is the longest a step (or a reset) may take [s].
+    ``step_timeout_s`` is the longest a step (or a reset) may take [s]; building it may
+    take :data:`BUILD_TIMEOUT_S`, or ``step_timeout_s`` when that is longer.
     """
 
     def __init__(self, spec: str, model, params: Mapping | None = None, *,
@@ -118,12 +120,13 @@ class IsolatedController(Controller):
         self._child: Child | None = Child(_serve, spec, model, dict(params or {}), options,
                                           name="controller")
         try:
-            attrs, notes = self._answer("being built", BUILD_TIMEOUT_S)
+            attrs, notes = self._answer("being built",
+                                        max(BUILD_TIMEOUT_S, self.step_timeout_s))
         except BaseException:
             self.close()
             raise
         for text, category in notes:  # the child's warnings (an FMU's remarks), said here
-            warnings.warn(text, category, stacklevel=2)
+            notice(text, category, stacklevel=2)
         self.preview, self.ts = attrs["preview"], attrs["ts"]
         self._repr = attrs["repr"]
         for name in ("u_min", "u_max"):

@@ -8,7 +8,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ..checks import check_run_length, input_file, output_file
+from ..checks import check_run_length, check_timeout, input_file, output_file
 from ..errors import ConfigError
 from ..loop import partial_plant, partial_record
 from ..outputs import mark
@@ -108,8 +108,8 @@ def _check_flags(args: argparse.Namespace) -> None:
     if args.plant_params is not None and args.plant == "linear":
         raise ConfigError("--plant-params sets the MuJoCo plant's parameters; the linear "
                           "plant is the design model")
-    if args.step_timeout is not None and not args.step_timeout > 0:
-        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
+    if args.step_timeout is not None:
+        check_timeout(args.step_timeout, "--step-timeout")
 
 
 def _log_path(args: argparse.Namespace) -> Path | None:

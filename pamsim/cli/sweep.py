@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import check_workers, input_file, output_dir
+from ..checks import check_timeout, check_workers, input_file, output_dir
 from ..docblocks import read_block
 from ..errors import ConfigError
 from ..locks import FolderLock
@@ -59,8 +59,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scheduler {args.scheduler!r} needs --executor dask")
     if args.workers is not None:
         check_workers(args.workers)
-    if args.timeout is not None and not args.timeout > 0:
-        raise ConfigError(f"--timeout must be > 0 s, got {args.timeout!r}")
+    if args.timeout is not None:
+        check_timeout(args.timeout, "--timeout")
     if args.report_only and (args.check or args.retry_failed):
         raise ConfigError(f"--report-only writes the report of the points already run; "
                           f"{'--check' if args.check else '--retry-failed'} does not go "

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..checks import IMAGE_SUFFIXES, output_file
+from ..checks import IMAGE_SUFFIXES, check_timeout, output_file
 from ..errors import ConfigError
 from ..isolation import DEFAULT_STEP_TIMEOUT_S
 from ..loop import partial_plant, partial_record
@@ -41,8 +41,8 @@ def _check_noise_flags(args: argparse.Namespace) -> None:
             raise ConfigError(f"{' and '.join(given)} set{'s' if len(given) == 1 else ''} "
                               f"the sensor noise of the MuJoCo plant and the rig FMU; the "
                               f"linear plant is noise-free")
-    if args.step_timeout is not None and not args.step_timeout > 0:
-        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
+    if args.step_timeout is not None:
+        check_timeout(args.step_timeout, "--step-timeout")
 
 
 def _write(args, spec, record, plant, reason: str | None) -> list[Path]:

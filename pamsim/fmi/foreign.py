@@ -18,11 +18,10 @@ inputs are set, ``doStep(t_k, ts)`` is called, and the output after it is u_k
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ConfigError, MeasurementError
+from ..errors import ConfigError, MeasurementError, notice
 from .archive import check_fmu
 from .controller import FMUInstance
 from .slave import Exchange, FMUError, Slave
@@ -222,7 +221,7 @@ class MappedFMUController(FMUInstance):
         slave = self._slave = Slave(self.fmu_path, foreign=True, label=self.fmu_path.name)
         self.remarks, self.label = slave.remarks, slave.label
         if self.remarks:
-            warnings.warn(f"{self.fmu_path}: {len(self.remarks)} non-fatal remark(s) of "
+            notice(f"{self.fmu_path}: {len(self.remarks)} non-fatal remark(s) of "
                           f"fmpy's validator, e.g. {' '.join(self.remarks[0].split())}",
                           FMURemark, stacklevel=2)
         self.name = slave.name

@@ -36,14 +36,13 @@ import os
 import shutil
 import tempfile
 import time
-import warnings
 from ctypes import POINTER, c_char_p, c_double, c_int, c_long, c_longlong, c_size_t, c_void_p
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, PhysicsError
+from ..errors import ConfigError, PhysicsError, notice
 from ..loop import CORE_COLUMNS, RunRecord, attach_partial
 from ..plant.mujoco_plant import STATE_KEYS, Plant
 from ..plant.pam import ForceCoeffs
@@ -59,7 +58,7 @@ from .slave import FMUError
 
 __all__ = ["build_native", "native_library", "native_path", "cache_dir", "supports",
            "unsupported", "run_native", "open_loop", "say_fallback", "native_disabled",
-           "NativeFallback", "NativeBuilt", "LIBRARY", "ENV_NATIVE"]
+           "NativeFallback", "NativeBuilt", "LIBRARY", "ENV_NATIVE", "LIBRARY_MODE"]
 
 #: File name of the native loop.
 LIBRARY = "libpamloop.so"
@@ -67,6 +66,13 @@ LIBRARY = "libpamloop.so"
 ENV_NATIVE = "PAMSIM_NATIVE"
 _SOURCES = ("pamctl.c", "pismith.c", "pamrig.c", "pamloop.c")
 _HEADERS = ("pamctl.h", "pismith.h", "pamrig.h", "pamloop.h")
+#: The library's mode, set whatever the umask: others may read and run it, only its
+#: owner write it. A library (or its folder) that others may write, or that is not this
+#: user's, is never loaded.
+LIBRARY_MODE = 0o755
+#: The Python loop's hint for a run that became unstable, said by the native one too.
+UNSTABLE_HINT = ("the simulation became unstable; if the plant parameters were changed, "
+                 "check them")
 #: Return codes of pamloop_run (fmu/pamrig.h, fmu/pamloop.h).
 _EINPUT, _EPHYSICS = 2, 4
 
@@ -103,7 +109,7 @@ def say_fallback(reason: str) -> None:
     """Warn, once per process and reason, that runs take the Python loop because of it."""
     if reason not in _SAID:
         _SAID.add(reason)
-        warnings.warn(f"{reason}; those runs take the Python loop (the same results, "
+        notice(f"{reason}; those runs take the Python loop (the same results, "
                       f"slower)", NativeFallback, stacklevel=2)
 
 
@@ -141,6 +147,9 @@ def build_native(log: list | None = None) -> Path:
     if _verified(target):
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
+    for folder in (target.parent.parent, target.parent):  # not writable by others
+        if folder.stat().st_uid == os.getuid():
+            os.chmod(folder, folder.stat().st_mode & ~0o022)
     with open(target.parent / ".build-lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
         if not _verified(target):  # another process may have built it meanwhile
@@ -165,8 +174,10 @@ def _compile(target: Path, log) -> None:
         tmp_target = target.with_suffix(".tmp")
         try:  # then renamed: a half-written library is never seen
             shutil.copy2(out, tmp_target)
+            os.chmod(tmp_target, LIBRARY_MODE)  # a fixed mode, whatever the umask
             digest = _digest_path(target).with_suffix(".tmp")
             digest.write_text(_file_digest(tmp_target) + "\n")
+            os.chmod(digest, 0o644)
             os.replace(digest, _digest_path(target))
             os.replace(tmp_target, target)
         except OSError as exc:
@@ -200,6 +211,28 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
+def _not_private(path: Path) -> str | None:
+    """Why the library at ``path`` is not safe to load (None: it is): it or its folder
+    belongs to another user or may be written by others."""
+    for p in (path, path.parent):
+        try:
+            st = p.stat()
+        except OSError as exc:
+            return f"{p} cannot be checked ({exc.strerror or exc})"
+        if st.st_uid != os.getuid():
+            return f"{p} belongs to user {st.st_uid}, not to this user ({os.getuid()})"
+        if st.st_mode & 0o022:
+            return f"{p} may be written by others (mode {st.st_mode & 0o777:o})"
+    return None
+
+
+def _stopped(msg, rc: int) -> str:
+    """What the native loop said when it stopped, with the Python loop's hint when the
+    simulation became unstable."""
+    text = msg.value.decode(errors="replace")
+    return f"{text}: {UNSTABLE_HINT}" if rc == _EPHYSICS else text
+
+
 @cache
 def native_library():
     """The library for these sources, loaded; built into the cache on first use when a C
@@ -225,13 +258,18 @@ def native_library():
         if not compiled:
             pass
         elif fresh:
-            warnings.warn(f"built the native loop into {path} in "
+            notice(f"built the native loop into {path} in "
                           f"{time.perf_counter() - wall0:.1f} s (once for these sources; "
                           f"the built-in laws run in C)", NativeBuilt, stacklevel=2)
         else:
-            warnings.warn(f"the cached native loop {path} did not match its recorded digest "
+            notice(f"the cached native loop {path} did not match its recorded digest "
                           f"(cut short or damaged); it was built again", NativeFallback,
                           stacklevel=2)
+    unsafe = _not_private(path)
+    if unsafe:
+        say_fallback(f"the cached native loop {path} is not loaded: {unsafe}; remove "
+                     f"{path.parent} and it is built again")
+        return None
     try:
         lib = ctypes.CDLL(str(path))
     except OSError as exc:
@@ -379,7 +417,7 @@ def run_native(controller: str, ctl, gains: dict, plant: Plant, reference, n_ste
             "sim_s": n_steps * plant.ts, "wall_s": wall, "engine": "native"}
     info.update(meta or {})
     if rc != 0:
-        text = msg.value.decode(errors="replace")
+        text = _stopped(msg, rc)
         kind = {_EPHYSICS: PhysicsError, _EINPUT: ConfigError}.get(rc, FMUError)
         exc = kind(f"native loop stopped after {done.value} of {n_steps} periods: {text}")
         attach_partial(exc, RunRecord(columns, info).head(done.value, f"{kind.__name__}: "
@@ -418,7 +456,7 @@ def open_loop(plant, u, theta0_deg: float = 0.0) -> np.ndarray | None:
                           0 if noise is None else noise.size, _pointer(after),
                           ctypes.byref(done), msg, len(msg))
     if rc != 0:
-        text = msg.value.decode(errors="replace")
+        text = _stopped(msg, rc)
         kind = {_EPHYSICS: PhysicsError, _EINPUT: ConfigError}.get(rc, FMUError)
         raise kind(f"the native rig stopped after {done.value} of {n} periods: {text}")
     return y

@@ -21,12 +21,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ConfigError, PamsimError
+from ..errors import ConfigError, PamsimError, notice
 from .cache import cache_dir
 
 __all__ = ["PLATFORMS", "HOST", "FOLDERS", "EXTENSIONS", "MINGW", "FMUBuildError",
@@ -100,7 +99,7 @@ def choose_platforms(requested=None, *, rig: bool = False) -> tuple[str, ...]:
                 try:
                     windows_mujoco()
                 except FMUBuildError as exc:
-                    warnings.warn(f"no win64 binary of the rig: {exc}", PlatformSkipped,
+                    notice(f"no win64 binary of the rig: {exc}", PlatformSkipped,
                                   stacklevel=2)
                     continue
             out.append(platform)

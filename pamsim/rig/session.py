@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..checks import check_run_length
+from ..checks import check_run_length, check_timeout
 from ..errors import ConfigError, PamsimError
 from ..loop import RunRecord, attach_partial, partial_record
 from ..metrics import mte, rmste
@@ -239,6 +239,7 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
         errors end it vented, as a :class:`RigFailure` with the periods before it.
     """
     cfg = config if isinstance(config, RigConfig) else load_config(config)
+    check_timeout(step_timeout_s, "step_timeout_s")
     traj = scenario(scenario_id)
     cycles, n_steps = _periods(cfg, traj, cycles)
     ctl = build_controller(controller, cfg, params, fmu_map, traj.period_s,
