@@ -22,7 +22,8 @@ from controllers import PAPER_TS
 from .errors import ConfigError
 
 __all__ = ["output_file", "output_dir", "input_file", "read_toml", "check_run_length",
-           "check_workers", "cores", "check_name", "check_timeout", "MAX_TIMEOUT_S",
+           "check_workers", "cores", "check_name", "check_timeout", "check_mplbackend",
+           "MAX_TIMEOUT_S",
            "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
            "MAX_TOML_BYTES"]
 
@@ -127,6 +128,8 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> 
     if suffixes and path.suffix.lower() not in suffixes:
         raise ConfigError(f"{_where(what, path)}: expected a file name ending in "
                           f"{' or '.join(suffixes)}")
+    if suffixes is IMAGE_SUFFIXES:  # a figure: matplotlib must import
+        check_mplbackend(what)
     _probe_dir(path.parent, what, path)
     if path.exists():
         try:
@@ -248,3 +251,23 @@ def check_timeout(value, what: str) -> float:
                           f"(a day: a step or a point that takes longer has hung), got "
                           f"{value!r}")
     return x
+
+
+def check_mplbackend(what: str = "the figures") -> None:
+    """ConfigError if ``$MPLBACKEND`` names no matplotlib backend: matplotlib would not
+    import, and the figures (``what``) would be lost after the run. pamsim draws on Agg
+    whatever the variable says; a valid one is left alone."""
+    name = os.environ.get("MPLBACKEND")
+    if name is None:
+        return
+    del os.environ["MPLBACKEND"]  # so that matplotlib imports whatever it says
+    try:
+        from matplotlib import rcsetup  # heavy: only when the variable is set
+
+        rcsetup.validate_backend(name)
+    except ValueError:
+        raise ConfigError(f"{what}: the environment's MPLBACKEND={name!r} is not a "
+                          f"matplotlib backend (pamsim draws its figures on 'agg'); unset "
+                          f"it or give a valid one such as 'agg'") from None
+    finally:
+        os.environ["MPLBACKEND"] = name

@@ -9,7 +9,7 @@ from controllers import MeasurementError, ParameterError
 
 __all__ = ["PamsimError", "ConfigError", "DataError", "PhysicsError", "SafetyStop",
            "ParameterError", "MeasurementError", "as_float", "shown", "shorten",
-           "is_input_error", "notice", "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
+           "is_input_error", "notice", "utf8", "MAX_SHOWN_CHARS", "MAX_MESSAGE_CHARS"]
 
 #: Longest value a message shows [characters]: a longer one is cut, with its size.
 MAX_SHOWN_CHARS = 80
@@ -63,6 +63,17 @@ def shown(value, limit: int = MAX_SHOWN_CHARS) -> str:
         return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
     text = repr(value)
     return text if len(text) <= limit else f"{text[:limit - 10]}... ({len(text)} characters)"
+
+
+def utf8(text: str) -> str:
+    """``text`` with the undecodable bytes of a path (a file name that is not UTF-8, read
+    as lone surrogates) shown as U+FFFD: what libraries that take UTF-8 only (a font
+    engine, a recording's properties) can hold."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    return text
 
 
 def shorten(text: str, limit: int = MAX_MESSAGE_CHARS) -> str:

@@ -14,8 +14,11 @@ from typing import Any
 
 import numpy as np
 
+from .errors import utf8
+
 __all__ = ["DPI", "PNG_COMPRESS_LEVEL", "GRID", "SHADE", "STYLE", "LABELS", "pyplot",
-           "subplots", "save", "margins", "figure_legend", "plain_log_axis", "placed"]
+           "subplots", "save", "margins", "figure_legend", "plain_log_axis", "placed",
+           "drawable"]
 
 #: Resolution of every figure [dots per inch].
 DPI = 100
@@ -65,11 +68,24 @@ def save(fig, path) -> Path:
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        drawable(fig)
         placed(fig)
         fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     finally:
         pyplot().close(fig)
     return path
+
+
+def drawable(fig) -> None:
+    """Texts of ``fig`` that hold undecodable bytes of a path (a file name that is not
+    UTF-8, read as lone surrogates) shown with U+FFFD instead: the font engine takes
+    UTF-8 text only."""
+    from matplotlib.text import Text  # heavy: imported on use, like pyplot
+
+    for text in fig.findobj(Text):
+        s = text.get_text()
+        if utf8(s) is not s:
+            text.set_text(utf8(s))
 
 
 def placed(fig) -> None:

@@ -30,6 +30,7 @@ import importlib
 import importlib.util
 import inspect
 import math
+import os
 import sys
 from numbers import Integral, Real
 from pathlib import Path
@@ -114,7 +115,7 @@ def _import(module: str, spec: str):
         path = Path(module).expanduser().resolve()
         if not path.is_file():
             raise ConfigError(f"{spec}: no Python file {module!r}")
-        name = f"pamsim_user_{path.stem}_{hashlib.sha1(str(path).encode()).hexdigest()[:8]}"
+        name = f"pamsim_user_{path.stem}_{hashlib.sha1(os.fsencode(path)).hexdigest()[:8]}"
         if name in sys.modules:
             return sys.modules[name]
         mod_spec = importlib.util.spec_from_file_location(name, path)

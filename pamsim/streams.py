@@ -55,11 +55,23 @@ class PipeSafe:
         return getattr(self._stream, name)
 
 
+def _escaping(stream) -> None:
+    """Text the stream's encoding cannot hold (a non-ASCII path on an ASCII terminal, a
+    path that is not UTF-8) written as backslash escapes instead of failing."""
+    try:
+        stream.reconfigure(errors="backslashreplace")
+    except (AttributeError, ValueError, OSError):  # not a TextIOWrapper: left as it is
+        pass
+
+
 def guard(command: str) -> str | None:
     """Wrap stdout and stderr in :class:`PipeSafe`; the refusal to give when stdout is
-    closed (None when it is open). A closed stderr is replaced by ``/dev/null``."""
+    closed (None when it is open). A closed stderr is replaced by ``/dev/null``. What
+    their encoding cannot hold is written as backslash escapes (:func:`_escaping`)."""
     if sys.stderr is None:
         sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - lives as long as the process
+    for stream in (sys.stdout, sys.stderr):
+        _escaping(stream)
     if not isinstance(sys.stderr, PipeSafe):
         sys.stderr = PipeSafe(sys.stderr)
     if sys.stdout is None:

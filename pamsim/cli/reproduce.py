@@ -8,7 +8,7 @@ from pathlib import Path
 
 from controllers import PAPER_TS
 
-from ..checks import check_run_length, check_workers, output_dir
+from ..checks import check_mplbackend, check_run_length, check_workers, output_dir
 from ..errors import ConfigError
 from ..recording.viewer import open_viewer, viewer_command
 from ..studies.reproduce import DEFAULT_WORKERS, reproduce
@@ -31,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
     check_rerun(args, many=True)
     output_dir(args.out, "--out")
     output_dir(args.out / "img", "--out")
+    check_mplbackend("--out's figures")
 
     cmd = "pamsim reproduce " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else \
         "pamsim reproduce"

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import check_timeout, check_workers, input_file, output_dir
+from ..checks import check_mplbackend, check_timeout, check_workers, input_file, output_dir
 from ..docblocks import read_block
 from ..errors import ConfigError
 from ..locks import FolderLock
@@ -46,6 +46,7 @@ def _check_outputs(args, out: Path, study) -> None:
     output_dir(out, "--out")
     if args.fig_dir:
         output_dir(args.fig_dir, "--fig-dir")
+        check_mplbackend("--fig-dir")
     if args.doc:
         input_file(args.doc, "--doc", writable=True)
         read_block(args.doc, REPORT_BLOCK, study.name)  # the block to replace is there

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .. import plotting
-from ..errors import ConfigError, DataError
+from ..errors import ConfigError, DataError, utf8
 from ..loop import RunRecord
 from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
@@ -49,7 +49,7 @@ def _properties(record: RunRecord):
     meta: dict[str, Any] = {}
     for key, value in record.meta.items():
         if isinstance(value, bool | int | float | str):
-            meta[str(key)] = value
+            meta[utf8(str(key))] = utf8(value) if isinstance(value, str) else value
     return rr.AnyValues(**meta) if meta else None
 
 
@@ -59,7 +59,7 @@ def _default_name(meta: Mapping[str, Any]) -> str:
         parts.append(f"{meta['load_kg']:g} kg")
     if meta.get("controller"):
         parts.append(str(meta["controller"]))
-    return " / ".join(parts)
+    return utf8(" / ".join(parts))
 
 
 def check_recording_enabled(what: str = "the recording") -> None:
@@ -141,7 +141,7 @@ ENCODE_TIMEOUT_S = 120.0
 
 
 def _log_into(rec, record: RunRecord, model, label: str, scene_stride) -> None:
-    rec.send_recording_name(label)
+    rec.send_recording_name(utf8(label))
     props = _properties(record)
     if props is not None:
         rec.send_property("run", props)
