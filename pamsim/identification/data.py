@@ -4,23 +4,23 @@ from __future__ import annotations
 
 import csv
 import inspect
-import io
+from array import array
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 from nptdms import TdmsFile
 
-from ..errors import DataError
+from ..errors import DataError, shown
 from .plausible import check_sample_time
 
 __all__ = ["load_csv", "load_tdms", "read_record", "record_options", "option_default",
            "RECORD_OPTIONS", "RECORD_SUFFIXES", "MAX_RECORD_ROWS"]
 
-#: Most rows (samples) a record may have: reading a CSV takes about 0.7 kB of memory a
-#: row and the fit about 150 us a row, so a million rows are about 700 MB and a few
-#: minutes (with a progress bar); that is 83 minutes at the paper's 5 ms, where an
-#: identification experiment lasts tens of seconds.
+#: Most rows (samples) a record may have: the fit takes about 150 us a row, so a million
+#: rows are a few minutes (with a progress bar); that is 83 minutes at the paper's 5 ms,
+#: where an identification experiment lasts tens of seconds. Reading keeps 8 bytes a
+#: cell of the columns used (a CSV is read one row at a time, whatever else it holds).
 MAX_RECORD_ROWS = 1_000_000
 
 #: Relative spread of the time steps accepted as uniform sampling.
@@ -70,83 +70,135 @@ def _distinct(path: Path, names: dict[str, str]) -> None:
         seen[name] = option
 
 
-def _decode(raw: bytes, path: Path) -> str:
-    """UTF-8 text (a byte-order mark is dropped), or DataError naming the line and field."""
+def _line_ends(raw: bytes, end: int) -> int:
+    """Line ends (``\\n``, ``\\r\\n`` or a lone ``\\r``) in ``raw[:end]``."""
+    return (raw.count(b"\n", 0, end) + raw.count(b"\r", 0, end)
+            - raw.count(b"\r\n", 0, end))
+
+
+def _not_utf8(path: Path, exc: UnicodeDecodeError) -> DataError:
+    """The DataError naming the line and field of the first byte that is not UTF-8."""
+    with path.open("rb") as f:
+        raw = f.read()
     try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line_start = raw.rfind(b"\n", 0, exc.start) + 1
-        line = raw.count(b"\n", 0, exc.start) + 1
-        field = raw.count(b",", line_start, exc.start) + 1
-        header = raw.split(b"\n", 1)[0].decode("utf-8-sig", "replace").split(",")
-        column = f" (column {header[field - 1].strip()!r})" if field <= len(header) else ""
-        raise DataError(f"{str(path)!r} line {line}, field {field}{column}: byte "
-                        f"{raw[exc.start:exc.start + 1]!r} is not UTF-8 text; save the file "
-                        f"as UTF-8 CSV") from None
+        raw.decode("utf-8-sig")
+    except UnicodeDecodeError as first:
+        exc = first
+    else:  # pragma: no cover - the stream said otherwise
+        raise DataError(f"{str(path)!r} is not UTF-8 text; save the file as UTF-8 CSV")
+    line_start = max(raw.rfind(b"\n", 0, exc.start), raw.rfind(b"\r", 0, exc.start)) + 1
+    line = _line_ends(raw, exc.start) + 1
+    field = raw.count(b",", line_start, exc.start) + 1
+    first_line = raw.replace(b"\r", b"\n").split(b"\n", 1)[0]
+    header = first_line.decode("utf-8-sig", "replace").split(",")
+    column = f" (column {header[field - 1].strip()!r})" if field <= len(header) else ""
+    return DataError(f"{str(path)!r} line {line}, field {field}{column}: byte "
+                     f"{raw[exc.start:exc.start + 1]!r} is not UTF-8 text; save the file "
+                     f"as UTF-8 CSV")
 
 
 def _check_rows(n: int, path: Path) -> None:
     if n > MAX_RECORD_ROWS:
         raise DataError(f"{str(path)!r} has {n:,} rows; a record may have at most "
-                        f"{MAX_RECORD_ROWS:,} (reading takes about 0.7 kB of memory a row "
-                        f"and the fit about 150 us a row: {MAX_RECORD_ROWS:,} rows are "
-                        f"about 700 MB and 3 minutes); cut it into experiments")
+                        f"{MAX_RECORD_ROWS:,} (the fit takes about 150 us a row: "
+                        f"{MAX_RECORD_ROWS:,} rows are about {MAX_RECORD_ROWS * 150e-6 / 60:.1f} "
+                        f"minutes); cut it into experiments")
 
 
 def _count_lines(path: Path) -> int:
-    n = 0
+    """Lines of ``path`` whatever their ends (``\\n``, ``\\r\\n``, a lone ``\\r``),
+    counted in one pass of 1 MB reads."""
+    n, last = 0, b""
     with path.open("rb") as f:
         while chunk := f.read(1 << 20):
-            n += chunk.count(b"\n")
-    return n
+            n += chunk.count(b"\n") + chunk.count(b"\r") - chunk.count(b"\r\n")
+            if last == b"\r" and chunk[:1] == b"\n":  # a CRLF cut between two reads
+                n -= 1
+            last = chunk[-1:]
+    return n + (1 if last not in (b"", b"\n", b"\r") else 0)
+
+
+def _rows(path: Path):
+    """``(first line, last line, cells)`` of each row of the CSV that is not a comment,
+    read as a stream (one row in memory at a time). DataError naming the line: a cell
+    over the parser's limit, a quote that is not closed (at the line it opened)."""
+    with path.open("r", encoding="utf-8-sig", newline="") as f:
+        reader = csv.reader(f)
+        start = 1
+        try:
+            for cells in reader:
+                end = reader.line_num
+                if cells and not cells[0].lstrip().startswith("#"):
+                    yield start, end, cells
+                start = end + 1
+        except UnicodeDecodeError as exc:
+            raise _not_utf8(path, exc) from None
+        except csv.Error as exc:
+            limit = csv.field_size_limit()
+            if "field larger than field limit" in str(exc):
+                raise DataError(f"{str(path)!r} line {start}: a cell is longer than "
+                                f"{limit:,} characters, the most a cell of a record may "
+                                f"hold (is it a CSV of numbers?)") from None
+            raise DataError(f"{str(path)!r} line {start}: {exc} (a quote opened there is "
+                            f"not closed?)") from None
+
+
+def _quoted_across(path: Path, start: int, end: int, name: str, cell: str) -> DataError:
+    """The DataError for a cell that is not a number, at the line its row began; a row
+    that runs over several lines has an open quote there."""
+    if end > start:
+        return DataError(f"{str(path)!r} line {start}, column {name!r}: a quote opened "
+                         f"there is closed only on line {end} (a quote that is not "
+                         f"closed?); the cell is not a number: {shown(cell, 40)}")
+    return DataError(f"{str(path)!r} line {start}, column {name!r}: not a number: "
+                     f"{cell!r}")
 
 
 def load_csv(path, *, t_col: str = "t", u_col: str = "u", y_col: str = "y",
              ts: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Read ``u`` [MPa], ``y`` [deg] and the sample time [s] from a CSV file with a header.
 
-    Columns other than the three named ones are ignored; lines starting with ``#`` are
-    comments. The sample time is ``ts`` if given (then the time column is optional),
-    else the step of the time column, which must be uniform to 1 %.
+    Columns other than the three named ones are ignored (never kept: the file is read as
+    a stream, one row at a time, and only the named columns are stored); lines starting
+    with ``#`` are comments. The sample time is ``ts`` if given (then the time column is
+    optional), else the step of the time column, which must be uniform to 1 %.
     """
     path = Path(path)
     try:
         _check_rows(_count_lines(path) - 1, path)  # counted before anything is parsed
-        raw = path.read_bytes()
+        rows = _rows(path)
+        first = next(rows, None)
+        if first is None:
+            raise DataError(f"{str(path)!r} has no header line")
+        header = [h.strip() for h in first[2]]
+        wanted = {"u": u_col, "y": y_col}
+        if ts is None:
+            wanted["t"] = t_col
+        _distinct(path, {f"--{k}-col": v for k, v in wanted.items()})
+        missing = [c for c in wanted.values() if c not in header]
+        if missing:
+            raise DataError(f"{str(path)!r} has no column(s) {missing}; it has {header}")
+        cols = _columns(path, rows, {key: (name, header.index(name))
+                                     for key, name in wanted.items()})
     except OSError as exc:
         raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    text = _decode(raw, path)
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows, lines = [], []
-    for r in reader:
-        if r and not r[0].lstrip().startswith("#"):
-            rows.append(r)
-            lines.append(reader.line_num)
-    if not rows:
-        raise DataError(f"{str(path)!r} has no header line")
-    header = [h.strip() for h in rows[0]]
-    wanted = {"u": u_col, "y": y_col}
-    if ts is None:
-        wanted["t"] = t_col
-    _distinct(path, {f"--{k}-col": v for k, v in wanted.items()})
-    missing = [c for c in wanted.values() if c not in header]
-    if missing:
-        raise DataError(f"{str(path)!r} has no column(s) {missing}; it has {header}")
-    cols: dict[str, np.ndarray] = {}
-    for key, name in wanted.items():
-        j = header.index(name)
-        values = np.empty(len(rows) - 1)
-        for i, row in enumerate(rows[1:]):
-            cell = row[j].strip() if j < len(row) else ""
-            try:
-                values[i] = float(cell)
-            except ValueError:
-                raise DataError(f"{str(path)!r} line {lines[i + 1]}, column {name!r}: not a "
-                                f"number: {cell!r}") from None
-        cols[key] = values
     sample = float(ts) if ts is not None else _ts_from_time(cols["t"], f"column {t_col!r}")
     what = "--ts" if ts is not None else f"column {t_col!r}"
     return cols["u"], cols["y"], check_sample_time(sample, f"{str(path)!r}, {what}")
+
+
+def _columns(path: Path, rows, wanted: dict[str, tuple[str, int]]) -> dict[str, np.ndarray]:
+    """The named columns of the remaining ``rows`` as numbers (8 bytes a cell kept)."""
+    values = {key: array("d") for key in wanted}
+    for start, end, cells in rows:
+        for key, (name, j) in wanted.items():
+            cell = cells[j].strip() if j < len(cells) else ""
+            try:
+                values[key].append(float(cell))
+            except ValueError:
+                raise _quoted_across(path, start, end, name, cell) from None
+    return {key: np.frombuffer(v, dtype=float).copy() if len(v) else np.empty(0)
+            for key, v in values.items()}
 
 
 def _read_tdms(path: Path):
@@ -189,13 +241,24 @@ def _tdms_channel(grp, path: Path, name: str):
     return grp[name]
 
 
+def _tdms_numbers(ch, grp, path: Path) -> np.ndarray:
+    """The channel's samples as floats; DataError naming the channel when they are not
+    numbers (strings, timestamps)."""
+    data = np.asarray(ch[:])
+    if data.dtype.kind not in "biuf":
+        raise DataError(f"channel {ch.name!r} of group {grp.name!r} of {str(path)!r} holds "
+                        f"{data.dtype.name if data.dtype.kind != 'O' else 'strings'}, not "
+                        f"numbers; name a channel of numbers")
+    return data.astype(float)
+
+
 def _tdms_sample_time(grp, path: Path, u_ch, y_ch, t_channel: str | None,
                       ts: float | None) -> float:
     """``ts``; else the step of ``t_channel``; else the channels' ``wf_increment`` [s]."""
     if ts is not None:
         sample, what = float(ts), "--ts"
     elif t_channel is not None:
-        sample = _ts_from_time(np.asarray(_tdms_channel(grp, path, t_channel)[:], dtype=float),
+        sample = _ts_from_time(_tdms_numbers(_tdms_channel(grp, path, t_channel), grp, path),
                                f"channel {t_channel!r}")
         what = f"channel {t_channel!r}"
     else:
@@ -222,8 +285,7 @@ def load_tdms(path, *, group: str | None = None, u_channel: str = "u", y_channel
     grp = _tdms_group(_read_tdms(path), path, group)
     u_ch, y_ch = _tdms_channel(grp, path, u_channel), _tdms_channel(grp, path, y_channel)
     _check_rows(max(len(u_ch), len(y_ch)), path)
-    u = np.asarray(u_ch[:], dtype=float)
-    y = np.asarray(y_ch[:], dtype=float)
+    u, y = _tdms_numbers(u_ch, grp, path), _tdms_numbers(y_ch, grp, path)
     if u.size != y.size:
         raise DataError(f"{str(path)!r}: channel {u_channel!r} has {u.size} samples and "
                         f"{y_channel!r} {y.size}: a record has both at every sample "
