@@ -194,3 +194,18 @@ def test_the_native_library_has_a_fixed_mode_and_is_checked_before_it_is_loaded(
 
     assert json.loads(refused.stdout)["rmste_deg"] == pytest.approx(
         json.loads(built.stdout)["rmste_deg"], abs=1e-9)
+
+
+def test_the_new_limits_in_the_docs_are_the_code_s():
+    import csv
+
+    from pamsim.rig.config import MAX_LATE_S, LoopConfig
+
+    errors = (ROOT / "docs" / "errors.md").read_text()
+    rig = (ROOT / "docs" / "rig.md").read_text()
+    for figure in (f"a day,\n{MAX_TIMEOUT_S:g} s", f"({csv.field_size_limit():,} characters)",
+                   f"({LoopConfig().max_late_s:g} s by default, at most {MAX_LATE_S:g} s"):
+        assert figure in errors, figure
+    assert f"({LoopConfig().max_late_s:g} s by default, at most {MAX_LATE_S:g} s)" in rig
+    assert f"max_late_s = {LoopConfig().max_late_s:g}" in (ROOT / "examples" /
+                                                          "rig.toml").read_text()
