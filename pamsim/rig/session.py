@@ -82,14 +82,14 @@ class RigResult:
         The log written.
     warnings : list of str
         Problems met venting or closing (check the valves by hand).
-    vented : bool
-        Whether the valves' last vent succeeded (False: they may still be pressurised).
     timing : dict or None
         The run's timing (periods, overruns, late mean and max [ms]), None unpaced.
     plant : object or None
         The simulated plant of a dry run (for a recording's 3D scene).
     safe_state : str
         What the valves were vented to.
+    vented : bool
+        Whether the valves' last vent succeeded (False: they may still be pressurised).
     """
 
     record: RunRecord
@@ -238,10 +238,7 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
         What the run did; None when ``confirm`` said no. NI-DAQmx's and pamsim's run
         errors end it vented, as a :class:`RigFailure` with the periods before it.
     """
-    cfg = config if isinstance(config, RigConfig) else load_config(config)
-    check_timeout(step_timeout_s, "step_timeout_s")
-    traj = scenario(scenario_id)
-    cycles, n_steps = _periods(cfg, traj, cycles)
+    cfg, traj, cycles, n_steps = _run_of(config, scenario_id, cycles, step_timeout_s)
     ctl = build_controller(controller, cfg, params, fmu_map, traj.period_s,
                            step_timeout_s=step_timeout_s)
     try:
@@ -250,16 +247,23 @@ def run_on_rig(config, scenario_id: str, controller: str = "dfismc", *,
         if opened is None:
             return None
         io, target, plant = opened
-        with _closing(io):  # every exit from here closes the tasks
+        with _closing(io), _as_rig_failure(cfg, plant):  # every exit closes the tasks
             (on_start or _quiet)(f"{controller} on {traj.name}, {cycles} cycle(s), "
                                  f"{n_steps} periods of {1e3 * cfg.ts:g} ms, {target}")
             meta = {"controller": controller, "dry_run": dry_run is not None,
                     "target": target}
-            with _as_rig_failure(cfg, plant):  # vented already: keep what ran, say the vent
-                record, safety, stop = run_rig(cfg, traj, ctl, io, n_steps, log_path, meta)
+            record, safety, stop = run_rig(cfg, traj, ctl, io, n_steps, log_path, meta)
     finally:
         ctl.close()
     return _result(cfg, io, (record, safety, stop), target, log_path, plant)
+
+
+def _run_of(config, scenario_id: str, cycles, step_timeout_s: float):
+    """``(cfg, trajectory, cycles, periods)`` of a run, its arguments checked."""
+    cfg = config if isinstance(config, RigConfig) else load_config(config)
+    check_timeout(step_timeout_s, "step_timeout_s")
+    traj = scenario(scenario_id)
+    return (cfg, traj, *_periods(cfg, traj, cycles))
 
 
 def _check_controller(ctl, cfg: RigConfig, n_steps: int) -> None:
