@@ -46,11 +46,17 @@ def _config(folder: Path, extra: dict | None = None) -> Path:
     return path
 
 
+#: Timing limits a loaded test machine does not reach (a scheduling stall of 25 ms
+#: would be five periods missed in a row): the cases that are not about timing use them.
+TOLERANT = {"max_consecutive_overruns": 100000, "max_late_s": 1.0}
+
+
 def _rig_run(folder: Path, faults: dict, *args, preexec_fn=None, config=None):
     """``pamsim rig run`` in ``folder`` on the stand-in with ``faults`` (FakeRig's
-    fields); ``(process, what the stand-in saw or None when it was never opened)``."""
+    fields) and ``config``'s keys (default :data:`TOLERANT`); ``(process, what the
+    stand-in saw or None when it was never opened)``."""
     folder.mkdir(parents=True, exist_ok=True)
-    _config(folder, config)
+    _config(folder, TOLERANT if config is None else config)
     record = folder.parent / f"{folder.name}-daq.json"  # beside the folder, not in it
     env = {"PYTHONPATH": os.pathsep.join([str(FAKE_DAQ), os.environ.get("PYTHONPATH", "")]),
            "PAMSIM_TEST_DAQ": json.dumps(faults), "PAMSIM_TEST_DAQ_RECORD": str(record)}
@@ -136,7 +142,8 @@ def test_a_stalled_daq_vents_and_stops(tmp_path):
     many; with the bound raised to 1 s, the periods it missed count as overruns in a
     row (beyond max_consecutive_overruns = 5)."""
     (late, late_daq), (missed, missed_daq) = _both(
-        (tmp_path / "late", {"stall_at_read": 40, "stall_s": 0.3, "hwtsp_supported": False}),
+        (tmp_path / "late", {"stall_at_read": 40, "stall_s": 0.3, "hwtsp_supported": False},
+         {"max_consecutive_overruns": 100000}),
         (tmp_path / "missed", {"stall_at_read": 40, "stall_s": 0.08,
                                "hwtsp_supported": False}, {"max_late_s": 1.0}))
     _one_line(late, 3, "vented to 'p0'", "ms late", "[loop].max_late_s = 100 ms",
@@ -153,7 +160,8 @@ def test_a_stalled_daq_vents_and_stops(tmp_path):
 
 
 def test_a_hardware_paced_stall_stops_too(tmp_path):
-    proc, daq = _rig_run(tmp_path, {"stall_at_read": 40, "stall_s": 0.3})
+    proc, daq = _rig_run(tmp_path, {"stall_at_read": 40, "stall_s": 0.3},
+                         config={"max_consecutive_overruns": 100000})
     _one_line(proc, 3, "vented to 'p0'", "ms late", "max_late_s")
     _closed(daq)
 

@@ -20,8 +20,16 @@ from pamsim.rig.safety import ANGLE_LIMIT, VENTED
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rig.toml"
 
 
+def tolerant(text: str) -> str:
+    """A rig file whose paced runs a loaded test machine does not stop: a scheduling
+    stall of 25 ms would be five periods missed in a row (the timing stops are tested in
+    tests/test_rig_faults.py)."""
+    return (text.replace("max_consecutive_overruns = 5", "max_consecutive_overruns = 100000")
+            .replace("max_late_s = 0.1", "max_late_s = 1.0"))
+
+
 def config_file(tmp_path, extra: str = "", calibrated: bool = False) -> Path:
-    text = EXAMPLE.read_text()
+    text = tolerant(EXAMPLE.read_text())
     if calibrated:
         text = (text.replace("scale_deg_per_v = 68.0", "scale_deg_per_v = 20.0")
                 .replace("offset_deg = -170.0", "offset_deg = -50.0")
@@ -33,7 +41,7 @@ def config_file(tmp_path, extra: str = "", calibrated: bool = False) -> Path:
 
 def test_dry_run_end_to_end_through_the_cli(tmp_path, capsys):
     log = tmp_path / "dry.csv"
-    rc = main(["rig", "run", "--config", str(EXAMPLE), "--scenario", "sine-1.0hz",
+    rc = main(["rig", "run", "--config", str(config_file(tmp_path)), "--scenario", "sine-1.0hz",
                "--controller", "dfismc", "--cycles", "1", "--dry-run", "--plant", "linear",
                "--log", str(log)])
     out = capsys.readouterr().out
