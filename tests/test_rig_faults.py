@@ -150,12 +150,15 @@ def test_a_stalled_daq_vents_and_stops(tmp_path):
               "the valves held their last command")
     _one_line(missed, 3, "vented to 'p0'", "consecutive periods overran or were missed",
               "max_consecutive_overruns = 5")
-    for daq, folder in ((late_daq, tmp_path / "late"), (missed_daq, tmp_path / "missed")):
+    # more than 100 ms late is 19 periods missed or more; five in a row stop the other
+    # run (the stall's, or a loaded machine's own stall before it)
+    for daq, folder, missed_at_least in ((late_daq, tmp_path / "late", 19),
+                                         (missed_daq, tmp_path / "missed", 4)):
         _closed(daq)
         assert daq["last_writes"][-1] == [pytest.approx(P0_VOLTS)] * 2
         footer = _footer(folder)
         assert footer["status"] == "safety_stop" and footer["vented"] is True
-        assert footer["timing"]["missed_periods"] >= 10, footer["timing"]
+        assert footer["timing"]["missed_periods"] >= missed_at_least, footer["timing"]
         assert int(load_log(folder / "run.csv")["flags"][-1]) == OVERRUN | VENTED
 
 
