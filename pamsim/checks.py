@@ -10,6 +10,7 @@ writes to test a folder is removed at once.
 from __future__ import annotations
 
 import errno
+import math
 import os
 import stat
 import tempfile
@@ -21,7 +22,8 @@ from controllers import PAPER_TS
 from .errors import ConfigError
 
 __all__ = ["output_file", "output_dir", "input_file", "read_toml", "check_run_length",
-           "check_workers", "cores", "check_name",
+           "check_workers", "cores", "check_name", "check_timeout", "check_mplbackend",
+           "MAX_TIMEOUT_S",
            "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
            "MAX_TOML_BYTES"]
 
@@ -41,6 +43,10 @@ MAX_WORKERS_PER_CORE = 4
 #: [bytes]: written by hand or by pamsim, they are a few kB; a larger one is not one
 #: of them, and parsing it would take the memory of its every value.
 MAX_TOML_BYTES = 1_000_000
+#: Longest time limit a command takes [s] (``--step-timeout``, a sweep's ``--timeout``):
+#: a day. A run lasts at most :data:`MAX_RUN_S`; a step or a point that takes a day has
+#: hung, and the operating system's clocks take no limit beyond about 9e9 s at all.
+MAX_TIMEOUT_S = 86_400.0
 
 
 def _where(what: str, path) -> str:
@@ -122,6 +128,8 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> 
     if suffixes and path.suffix.lower() not in suffixes:
         raise ConfigError(f"{_where(what, path)}: expected a file name ending in "
                           f"{' or '.join(suffixes)}")
+    if suffixes is IMAGE_SUFFIXES:  # a figure: matplotlib must import
+        check_mplbackend(what)
     _probe_dir(path.parent, what, path)
     if path.exists():
         try:
@@ -229,3 +237,37 @@ def check_run_length(n_steps: int, ts: float, what: str = "the run") -> None:
         raise ConfigError(f"{what} would last {n_steps * ts:.6g} s ({n_steps} control "
                           f"periods of {1e3 * ts:g} ms), more than a run may last "
                           f"({MAX_RUN_S:g} s, {MAX_RUN_STEPS} periods); run fewer cycles")
+
+
+def check_timeout(value, what: str) -> float:
+    """``value`` if it is a time limit [s] pamsim can wait for: a number above 0 and at
+    most :data:`MAX_TIMEOUT_S`; ConfigError naming ``what`` otherwise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        x = math.nan
+    if not 0 < x <= MAX_TIMEOUT_S:
+        raise ConfigError(f"{what} must be more than 0 s and at most {MAX_TIMEOUT_S:g} s "
+                          f"(a day: a step or a point that takes longer has hung), got "
+                          f"{value!r}")
+    return x
+
+
+def check_mplbackend(what: str = "the figures") -> None:
+    """ConfigError if ``$MPLBACKEND`` names no matplotlib backend: matplotlib would not
+    import, and the figures (``what``) would be lost after the run. pamsim draws on Agg
+    whatever the variable says; a valid one is left alone."""
+    name = os.environ.get("MPLBACKEND")
+    if name is None:
+        return
+    del os.environ["MPLBACKEND"]  # so that matplotlib imports whatever it says
+    try:
+        from matplotlib import rcsetup  # heavy: only when the variable is set
+
+        rcsetup.validate_backend(name)
+    except ValueError:
+        raise ConfigError(f"{what}: the environment's MPLBACKEND={name!r} is not a "
+                          f"matplotlib backend (pamsim draws its figures on 'agg'); unset "
+                          f"it or give a valid one such as 'agg'") from None
+    finally:
+        os.environ["MPLBACKEND"] = name

@@ -8,14 +8,14 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ..checks import check_run_length, input_file, output_file
+from ..checks import check_run_length, check_timeout, input_file, output_file
 from ..errors import ConfigError
 from ..loop import partial_plant, partial_record
 from ..outputs import mark
 from ..rig.config import load_config, write_calibration
 from ..rig.daq import DriverMissing, NIDaqIO
 from ..rig.runner import DEFAULT_CALIBRATION_SAMPLES, DRY_PLANTS, EXIT_SAFETY_STOP, calibrate
-from ..rig.session import RIG_STEP_TIMEOUT_S, DryRun, run_on_rig
+from ..rig.session import RIG_STEP_TIMEOUT_S, DryRun, run_on_rig, vent_said
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from .common import (
     add_controller_arg,
@@ -66,8 +66,10 @@ def _keep_partial(args, exc: BaseException) -> None:
 
 
 def _report(args, result) -> int:
-    for problem in result.warnings:
-        print(f"pamsim rig run: WARNING: {problem}; check the valves by hand", file=sys.stderr)
+    if result.vented:  # else the last line says the valves could not be vented, and why
+        for problem in result.warnings:
+            print(f"pamsim rig run: WARNING: {problem}; check the valves by hand",
+                  file=sys.stderr)
     t = result.timing
     if t is not None:
         print(f"timing: {t['periods']} periods, {t['overruns']} overruns, late mean "
@@ -76,11 +78,20 @@ def _report(args, result) -> int:
         print(f"log: {result.log_path}")
     if result.stop is not None:
         _record_rerun(args, result.plant, result.record, f"SafetyStop: {result.stop}")
-        print(f"pamsim rig run: SAFETY STOP (vented to '{result.safe_state}'): "
-              f"{result.stop}", file=sys.stderr)
+        if result.vented:
+            print(f"pamsim rig run: SAFETY STOP (vented to '{result.safe_state}'): "
+                  f"{result.stop}", file=sys.stderr)
+        else:
+            print(f"pamsim rig run: SAFETY STOP: {result.stop}; the valves could NOT be "
+                  f"vented: they may still be pressurised; check them by hand and close "
+                  f"the supply", file=sys.stderr)
         return EXIT_SAFETY_STOP
     print(f"RMSTE {result.rmste_deg:.3f} deg, MTE {result.mte_deg:.3f} deg")
     _record_rerun(args, result.plant, result.record, None)
+    if not result.vented:  # the run completed, and its closing vent failed
+        print(f"pamsim rig run: error: the run completed, but "
+              f"{vent_said(result.safe_state, False, result.warnings)}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -97,8 +108,8 @@ def _check_flags(args: argparse.Namespace) -> None:
     if args.plant_params is not None and args.plant == "linear":
         raise ConfigError("--plant-params sets the MuJoCo plant's parameters; the linear "
                           "plant is the design model")
-    if args.step_timeout is not None and not args.step_timeout > 0:
-        raise ConfigError(f"--step-timeout must be > 0 s, got {args.step_timeout!r}")
+    if args.step_timeout is not None:
+        check_timeout(args.step_timeout, "--step-timeout")
 
 
 def _log_path(args: argparse.Namespace) -> Path | None:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import check_workers, input_file, output_dir
+from ..checks import check_mplbackend, check_timeout, check_workers, input_file, output_dir
 from ..docblocks import read_block
 from ..errors import ConfigError
 from ..locks import FolderLock
@@ -46,6 +46,7 @@ def _check_outputs(args, out: Path, study) -> None:
     output_dir(out, "--out")
     if args.fig_dir:
         output_dir(args.fig_dir, "--fig-dir")
+        check_mplbackend("--fig-dir")
     if args.doc:
         input_file(args.doc, "--doc", writable=True)
         read_block(args.doc, REPORT_BLOCK, study.name)  # the block to replace is there
@@ -59,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scheduler {args.scheduler!r} needs --executor dask")
     if args.workers is not None:
         check_workers(args.workers)
-    if args.timeout is not None and not args.timeout > 0:
-        raise ConfigError(f"--timeout must be > 0 s, got {args.timeout!r}")
+    if args.timeout is not None:
+        check_timeout(args.timeout, "--timeout")
     if args.report_only and (args.check or args.retry_failed):
         raise ConfigError(f"--report-only writes the report of the points already run; "
                           f"{'--check' if args.check else '--retry-failed'} does not go "
