@@ -4,7 +4,6 @@ used by reproduce and sweep when it is built."""
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 
 import numpy as np

@@ -44,7 +44,7 @@ import numpy as np
 from ..errors import ConfigError, PhysicsError, notice
 from ..loop import CORE_COLUMNS, RunRecord, attach_partial
 from ..plant.mujoco_plant import STATE_KEYS, Plant
-from ..plant.plugin import PLUGIN_SOURCES, plugin_source_dir
+from ..plant.plugin import PLUGIN_SOURCES, plugin_source_dir, unsafe_to_load
 from ..pressure import P_MAX_MPA
 from ..resources import fmu_source_dir
 from .build import CFLAGS, FMUBuildError, compile_jobs, find_compiler
@@ -212,19 +212,7 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def _not_private(path: Path) -> str | None:
-    """Why the library at ``path`` is not safe to load (None: it is): it or its folder
-    belongs to another user or may be written by others."""
-    for p in (path, path.parent):
-        try:
-            st = p.stat()
-        except OSError as exc:
-            return f"{p} cannot be checked ({exc.strerror or exc})"
-        if st.st_uid != os.getuid():
-            return f"{p} belongs to user {st.st_uid}, not to this user ({os.getuid()})"
-        if st.st_mode & 0o022:
-            return f"{p} may be written by others (mode {st.st_mode & 0o777:o})"
-    return None
+_not_private = unsafe_to_load  # the plugin library's rule: this user's, written by no other
 
 
 def _stopped(msg, rc: int) -> str:

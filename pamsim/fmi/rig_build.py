@@ -59,12 +59,12 @@ from .rig_description import (
     compile_model,
     load_body,
     params_header,
-    save_model,
     rig_build_description,
     rig_config_header,
     rig_model_description,
     rig_token,
     rig_variables_for,
+    save_model,
 )
 from .staging import Stage, staged
 
@@ -156,7 +156,6 @@ def build_rig_fmu(out_dir, fmi_version: int = 2, params: PlantParams | None = No
     pathlib.Path
         ``out_dir/PAMRig.fmu``.
     """
-    import mujoco  # heavy: kept off the import path of pamsim
 
     if fmi_version not in FMI_VERSIONS:
         raise FMUBuildError(f"fmi_version must be 2 or 3, got {fmi_version!r}")

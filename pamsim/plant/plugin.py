@@ -25,15 +25,15 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import warnings
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..errors import ConfigError, notice
 from ..resources import cache_dir, mjcf_dir
 
 __all__ = ["plugin_library", "load_plugin", "plugin_version", "PluginBuilt", "PluginError",
            "library_name", "find_compiler", "PLUGIN_SOURCES", "MUSCLE_PLUGIN", "JOINT_PLUGIN",
-           "build_plugin", "plugin_abi", "plugin_source_digest", "plugin_source_dir"]
+           "build_plugin", "plugin_abi", "plugin_source_digest", "plugin_source_dir",
+           "unsafe_to_load"]
 
 #: The plugins' names in MJCF (``<plugin plugin="...">``).
 MUSCLE_PLUGIN = "pamsim.muscle"
@@ -167,6 +167,29 @@ def build_plugin(target: Path, log: list | None = None) -> Path:
     return target
 
 
+def unsafe_to_load(path: Path) -> str | None:
+    """Why the native library at ``path`` is not safe to load (None: it is): it or its
+    folder belongs to another user or may be written by others."""
+    for p in (path, path.parent):
+        try:
+            st = p.stat()
+        except OSError as exc:
+            return f"{p} cannot be checked ({exc.strerror or exc})"
+        if st.st_uid != os.getuid():
+            return f"{p} belongs to user {st.st_uid}, not to this user ({os.getuid()})"
+        if st.st_mode & 0o022:
+            return f"{p} may be written by others (mode {st.st_mode & 0o777:o})"
+    return None
+
+
+def _cached(target: Path) -> Path:
+    why = unsafe_to_load(target)
+    if why is not None:
+        raise PluginError(f"the cached MuJoCo plugin {target} is not loaded: {why}; remove "
+                          f"it and run again to build it afresh")
+    return _check(target)
+
+
 def plugin_library() -> Path:
     """Path of pamsim's MuJoCo plugin library for the installed MuJoCo.
 
@@ -179,15 +202,15 @@ def plugin_library() -> Path:
         return _check(packaged)
     target = _cache_path()
     if target.is_file():
-        return _check(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
+        return _cached(target)
+    target.parent.mkdir(mode=0o755, parents=True, exist_ok=True)
     with open(target.parent / ".build-lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
         if not target.is_file():  # another process may have built it meanwhile
             build_plugin(target)
-            warnings.warn(f"built pamsim's MuJoCo plugin into {target} (once for these "
-                          f"sources and this MuJoCo)", PluginBuilt, stacklevel=2)
-    return _check(target)
+            notice(f"built pamsim's MuJoCo plugin into {target} (once for these sources and "
+                   f"this MuJoCo)", PluginBuilt, stacklevel=2)
+    return _cached(target)
 
 
 _LOADED: list[Path] = []
