@@ -16,7 +16,6 @@ built-in laws never pay for this: :func:`controller` builds them in the process.
 
 from __future__ import annotations
 
-import pickle
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -24,7 +23,7 @@ from typing import Any
 from controllers import StepInfo
 
 from .laws import is_builtin, make_controller
-from .plugins import ControllerError
+from .plugins import ControllerError, one_line
 from .protocols import Controller, as_controller
 from .signals import Terminated
 from .workers import Child, portable
@@ -50,11 +49,31 @@ def _attributes(ctl) -> dict[str, Any]:
     return out
 
 
-def _portable_class(cls) -> bool:
+def _note(w) -> tuple[str, type]:
+    """A warning the child caught, as the parent can say it: a category of Python's
+    own is kept, any other (a user module's) is named in the text of a UserWarning,
+    since the parent does not have that module."""
+    category = w.category
     try:
-        return pickle.loads(pickle.dumps(cls)) is cls
-    except Exception:  # noqa: BLE001 - a class defined where the parent cannot find it
-        return False
+        text = str(w.message)
+    except BaseException:  # noqa: BLE001 - a user's warning whose __str__ fails
+        text = "(its text could not be read)"
+    if getattr(category, "__module__", "") == "builtins":
+        return text, category
+    return f"{getattr(category, '__name__', 'Warning')}: {text}", UserWarning
+
+
+def _raised(spec: str, what: str, exc: BaseException) -> BaseException:
+    """What the child sends back for an exception: pamsim's own errors and Python's as
+    they are (when they pickle), anything else, of a class the parent may not have (a
+    user module's), as a ControllerError naming the controller and the call."""
+    module = getattr(type(exc), "__module__", "") or ""
+    if module == "builtins" and isinstance(exc, Exception) or module.split(".")[0] in (
+            "pamsim", "controllers", "fmpy"):
+        kept = portable(exc)
+        if kept is exc:
+            return exc
+    return ControllerError(f"{spec}: {what} raised {one_line(exc)}")
 
 
 def _info(ctl):
@@ -73,12 +92,16 @@ def _serve(conn, spec: str, model, params: Mapping, options: Mapping) -> None:
     except Terminated:
         raise
     except BaseException as exc:  # noqa: BLE001 - the parent raises it
-        conn.send(("raised", portable(exc)))
+        conn.send(("raised", _raised(spec, "building it", exc)))
         return
     try:
-        notes = [(str(w.message), w.category if _portable_class(w.category) else UserWarning)
-                 for w in said]
-        conn.send(("ready", _attributes(ctl), notes))
+        try:
+            ready = ("ready", _attributes(ctl), [_note(w) for w in said])
+        except Terminated:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - its preview, ts or repr raised
+            ready = ("raised", _raised(spec, "reading its attributes", exc))
+        conn.send(ready)
         while True:
             try:
                 msg = conn.recv()
@@ -86,17 +109,19 @@ def _serve(conn, spec: str, model, params: Mapping, options: Mapping) -> None:
                 return
             if msg is None or msg[0] == "close":
                 return
+            what = "step" if msg[0] == "step" else "reset()"
             try:
                 if msg[0] == "step":
                     u = ctl.step(msg[1], msg[2])
-                    conn.send(("ok", u, _info(ctl)))
+                    reply = ("ok", u, _info(ctl))
                 else:
                     ctl.reset()
-                    conn.send(("ok", None, None))
+                    reply = ("ok", None, None)
             except Terminated:
                 raise
             except BaseException as exc:  # noqa: BLE001 - the parent raises it
-                conn.send(("raised", portable(exc)))
+                reply = ("raised", _raised(spec, what, exc))
+            conn.send(reply)
     finally:
         ctl.close()
 
@@ -148,6 +173,9 @@ class IsolatedController(Controller):
             child.stop(polite=False)
             raise ControllerError(f"{self.name}: its process {how} during {what} (a crash "
                                   f"or an exit in the controller's own code)") from None
+        except Exception as exc:  # noqa: BLE001 - an answer this process cannot read
+            raise ControllerError(f"{self.name}: the answer to {what} could not be read "
+                                  f"back ({one_line(exc)})") from None
         if msg[0] == "raised":
             raise msg[1]
         return msg[1:]

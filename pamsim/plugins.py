@@ -37,9 +37,10 @@ from typing import Any
 
 from .errors import ConfigError, PamsimError, shown
 from .protocols import Controller
+from .signals import is_interruption
 
 __all__ = ["PYTHON_PREFIX", "ControllerError", "CheckedController", "load_python_controller",
-           "check_protocol", "parse_assignments", "parse_value"]
+           "check_protocol", "parse_assignments", "parse_value", "one_line"]
 
 #: Prefix of a controller given as a Python class or factory.
 PYTHON_PREFIX = "python:"
@@ -49,21 +50,33 @@ class ControllerError(PamsimError, RuntimeError):
     """A controller from outside pamsim broke the step protocol during a run."""
 
 
-def _one_line(exc: BaseException) -> str:
-    if isinstance(exc, SystemExit):
-        return f"SystemExit: sys.exit({exc.code!r}) was called"
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+def one_line(exc: BaseException) -> str:
+    """``Kind: its text`` of an exception user code raised, on one line; an exception
+    whose ``__str__`` (or ``repr`` of its exit code) raises is said as such."""
+    name = getattr(type(exc), "__name__", "an exception")
+    try:
+        if isinstance(exc, SystemExit):
+            return f"SystemExit: sys.exit({shown(exc.code)}) was called"
+        text = " ".join(str(exc).split())
+    except BaseException as err:  # noqa: BLE001 - the user's __str__ failed
+        if is_interruption(err):
+            raise
+        return (f"{name} (its text could not be read: its __str__ raised "
+                f"{type(err).__name__})")
+    return f"{name}: {text}" if text else name
 
 
 def _guarded(name: str, what: str, fn, *args, error=None):
-    """``fn(*args)`` of user code; whatever it raises (even SystemExit, not Ctrl-C)
-    becomes ``error`` (default :class:`ControllerError`) naming the controller and the
-    call, so that a fault of the user's code is not reported as one of pamsim's."""
+    """``fn(*args)`` of user code; whatever it raises (even SystemExit or its own
+    KeyboardInterrupt, not Ctrl-C or a signal) becomes ``error`` (default
+    :class:`ControllerError`) naming the controller and the call, so that a fault of
+    the user's code is not reported as one of pamsim's."""
     try:
         return fn(*args)
-    except (Exception, SystemExit) as exc:
-        raise (error or ControllerError)(f"{name}: {what} raised {_one_line(exc)}") from None
+    except BaseException as exc:  # noqa: BLE001 - user code: every exception is its own
+        if is_interruption(exc):
+            raise
+        raise (error or ControllerError)(f"{name}: {what} raised {one_line(exc)}") from None
 
 
 def parse_value(text: str) -> Any:
@@ -122,9 +135,11 @@ def _import(module: str, spec: str):
         sys.modules[name] = mod
         try:
             mod_spec.loader.exec_module(mod)
-        except (Exception, SystemExit) as exc:  # user code: even sys.exit() is its error
+        except BaseException as exc:  # noqa: BLE001 - user code: even sys.exit() is its error
             del sys.modules[name]
-            raise ConfigError(f"{spec}: importing {module!r} failed: {_one_line(exc)}") from None
+            if is_interruption(exc):
+                raise
+            raise ConfigError(f"{spec}: importing {module!r} failed: {one_line(exc)}") from None
         return mod
     try:
         return importlib.import_module(module)
@@ -132,9 +147,11 @@ def _import(module: str, spec: str):
         if exc.name and (module == exc.name or module.startswith(exc.name + ".")):
             raise ConfigError(f"{spec}: no module named {module!r} (install it, put it on "
                               f"PYTHONPATH or give a .py file)") from None
-        raise ConfigError(f"{spec}: importing {module!r} failed: {_one_line(exc)}") from None
-    except (Exception, SystemExit) as exc:
-        raise ConfigError(f"{spec}: importing {module!r} failed: {_one_line(exc)}") from None
+        raise ConfigError(f"{spec}: importing {module!r} failed: {one_line(exc)}") from None
+    except BaseException as exc:  # noqa: BLE001 - user code: every exception is its own
+        if is_interruption(exc):
+            raise
+        raise ConfigError(f"{spec}: importing {module!r} failed: {one_line(exc)}") from None
 
 
 def check_protocol(obj, where: str, ts: float) -> int:
@@ -168,6 +185,10 @@ def check_protocol(obj, where: str, ts: float) -> int:
         raise ConfigError(f"{where}: the controller's ts = {own_ts!r} s differs from the "
                           f"design model's ts = {ts!r} s")
     return int(preview)
+
+
+#: What the record reads of a controller's ``last``.
+_LAST_FIELDS = ("e_k", "S_k", "p_hat_k")
 
 
 class CheckedController(Controller):
@@ -208,16 +229,26 @@ class CheckedController(Controller):
             return None
         kind = type(info)
         if kind is not self._last_kind:  # the shape is checked once per type, not per step
-            self._last_ok = all(hasattr(info, k) for k in ("e_k", "S_k", "p_hat_k"))
+            self._last_ok = all(_guarded(self.name, "reading last", hasattr, info, k)
+                                for k in _LAST_FIELDS)
             self._last_kind = kind
-        return info if self._last_ok else None
+        if not self._last_ok:
+            return None
+        for k in _LAST_FIELDS:  # the record takes numbers: the user's values checked
+            value = _guarded(self.name, f"reading last.{k}", getattr, info, k)
+            if isinstance(value, bool) or not isinstance(value, Real):
+                raise ControllerError(f"{self.name}: its last.{k} holds {shown(value)}; "
+                                      f"expected a number (or last = None)")
+        return info
 
     def step(self, y_deg: float, ref_ahead_deg: float) -> float:
         try:
             u = self.controller.step(y_deg, ref_ahead_deg)
-        except (Exception, SystemExit) as exc:  # the user's code: its fault, named
+        except BaseException as exc:  # noqa: BLE001 - the user's code: its fault, named
+            if is_interruption(exc):
+                raise
             raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} raised "
-                                  f"{_one_line(exc)}") from None
+                                  f"{one_line(exc)}") from None
         if isinstance(u, bool) or not isinstance(u, Real):
             raise ControllerError(f"{self._call(y_deg, ref_ahead_deg)} returned {shown(u)}; "
                                   f"expected a differential pressure [MPa], a real number")
@@ -284,11 +315,13 @@ def load_python_controller(spec: str, model, gains: dict | None = None,
     try:
         inspect.signature(factory).bind(model=model, **gains)
     except TypeError as exc:
-        raise ConfigError(f"{spec}: {name}({args}) failed: {_one_line(exc)}") from None
+        raise ConfigError(f"{spec}: {name}({args}) failed: {one_line(exc)}") from None
     except ValueError:
         pass  # no signature to check (a builtin): the call says
     try:
         obj = factory(model=model, **gains)
-    except (Exception, SystemExit) as exc:
-        raise ConfigError(f"{spec}: {name}({args}) failed: {_one_line(exc)}") from None
+    except BaseException as exc:  # noqa: BLE001 - user code: every exception is its own
+        if is_interruption(exc):
+            raise
+        raise ConfigError(f"{spec}: {name}({args}) failed: {one_line(exc)}") from None
     return CheckedController(obj, spec, model.ts)

@@ -23,8 +23,8 @@ import os
 import signal
 import sys
 
-__all__ = ["Terminated", "install", "exit_code", "signal_name", "child_setup",
-           "ignore_signals", "TERMINATING"]
+__all__ = ["Terminated", "Interrupted", "install", "exit_code", "signal_name", "child_setup",
+           "ignore_signals", "is_interruption", "TERMINATING"]
 
 #: The signals that end a command like Ctrl-C does.
 TERMINATING = (signal.SIGTERM, signal.SIGHUP)
@@ -45,6 +45,23 @@ class Terminated(KeyboardInterrupt):  # noqa: N818 - it is an interruption, like
         return type(self), (self.signum,)
 
 
+class Interrupted(KeyboardInterrupt):  # noqa: N818 - it is Ctrl-C, like its base
+    """Ctrl-C that reached the command line (SIGINT, while :func:`install`'s handler is
+    in place): told apart from a ``KeyboardInterrupt`` a user's code raises itself."""
+
+
+def is_interruption(exc: BaseException) -> bool:
+    """``exc`` is a signal that asks the process to end (Ctrl-C, SIGTERM, SIGHUP), not
+    an exception user code raised: a :class:`Terminated` or :class:`Interrupted`, or a
+    plain ``KeyboardInterrupt`` where Python's own Ctrl-C handler is in place (a
+    program using the API). In a child process, which ignores Ctrl-C, and under the
+    command line, a plain ``KeyboardInterrupt`` is the user code's own."""
+    if isinstance(exc, (Terminated, Interrupted)):
+        return True
+    return (isinstance(exc, KeyboardInterrupt)
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+
+
 def signal_name(signum: int) -> str:
     """``SIGTERM`` for 15 (``signal 99`` for a number without a name)."""
     try:
@@ -57,10 +74,17 @@ def _raise(signum, frame) -> None:
     raise Terminated(signum)
 
 
-def install() -> None:
-    """Make SIGTERM and SIGHUP raise :class:`Terminated` in the main thread."""
+def _interrupt(signum, frame) -> None:
+    raise Interrupted()
+
+
+def install(*, interrupt: bool = True) -> None:
+    """Make SIGTERM and SIGHUP raise :class:`Terminated` in the main thread, and Ctrl-C
+    :class:`Interrupted` (``interrupt=False`` leaves Ctrl-C's handler alone)."""
     for sig in TERMINATING:
         signal.signal(sig, _raise)
+    if interrupt and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt)
 
 
 def ignore_signals() -> None:
@@ -96,7 +120,7 @@ def child_setup(parent_pid: int) -> None:
     parent says in one line how the child ended."""
     faulthandler.disable()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    install()
+    install(interrupt=False)
     _die_with_parent()
     if os.getppid() != parent_pid:  # the parent died before the request was made
         raise Terminated(signal.SIGTERM)

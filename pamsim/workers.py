@@ -19,9 +19,12 @@ worker: SIGTERM, then SIGKILL after :data:`STOP_GRACE_S`.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import pickle
 import shutil
+import signal
+import sys
 import tempfile
 import time
 from collections import deque
@@ -60,25 +63,61 @@ class Outcome:
     detail: str = ""
 
 
-def portable(exc: BaseException) -> BaseException:
-    """``exc`` if it survives pickling, else a RuntimeError saying what it was."""
+#: The modules this process had when it was forked (a child's parent has them too).
+_FORKED_WITH: frozenset[str] | None = None
+
+
+def _text(exc: BaseException) -> str:
+    name = getattr(type(exc), "__name__", "an exception")
     try:
-        pickle.loads(pickle.dumps(exc))
-        return exc
-    except Exception:  # noqa: BLE001 - any exception may fail to pickle
-        return RuntimeError(f"{type(exc).__name__}: {exc}")
+        text = " ".join(str(exc).split())
+    except BaseException:  # noqa: BLE001 - a user's __str__ that fails
+        return f"{name} (its text could not be read)"
+    return f"{name}: {text}" if text else name
+
+
+def portable(exc: BaseException) -> BaseException:
+    """``exc`` if the parent can read it back (it pickles, and its class is of a module
+    the parent has: not one of the user's, imported by the child), else a RuntimeError
+    with its class's name and its text."""
+    module = getattr(type(exc), "__module__", "")
+    if _FORKED_WITH is None or module in _FORKED_WITH:
+        try:
+            pickle.loads(pickle.dumps(exc))
+            return exc
+        except Exception:  # noqa: BLE001 - any exception may fail to pickle
+            pass
+    return RuntimeError(_text(exc))
+
+
+def _own_process_group() -> None:
+    """Lead a session of its own, and send what user code prints to stderr: whatever
+    the child starts (a law that forks) is ended with it (:meth:`Child.stop` kills the
+    group), and stdout stays the command's (its ``--json`` document)."""
+    try:
+        os.setsid()
+    except OSError:
+        pass
+    try:  # (the parent flushed its stdout before the fork: nothing of it is pending)
+        os.dup2(2, 1)
+    except OSError:
+        pass
+    sys.stdout = sys.stderr
 
 
 def _child_main(conn, parent_pid: int, tmp: str, target, args) -> None:
-    code = 1
+    global _FORKED_WITH
+    code, signalled = 1, False
     try:
+        _FORKED_WITH = frozenset(sys.modules)
         child_setup(parent_pid)
+        _own_process_group()
         tempfile.tempdir = tmp  # fmpy's extractions, build folders: removed with it
         os.environ["TMPDIR"] = tmp
         target(conn, *args)
         code = 0
     except KeyboardInterrupt as exc:  # Terminated: the parent (or its death) asked
-        code = exit_code(exc)
+        code, signalled = exit_code(exc), True
     except BaseException:  # noqa: BLE001 - the parent reports the exit code
         code = 1
     finally:
@@ -86,12 +125,39 @@ def _child_main(conn, parent_pid: int, tmp: str, target, args) -> None:
             conn.close()
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+            if signalled:  # the parent may be gone: what the child started ends with it
+                _end_group()
             os._exit(code)  # never the parent's atexit handlers, never its finalizers
+
+
+def _end_group() -> None:
+    """SIGKILL to this process's group, which it leads: what its code forked, and
+    itself (it is exiting)."""
+    try:
+        if os.getpgid(0) == os.getpid():
+            os.killpg(os.getpid(), signal.SIGKILL)
+    except OSError:
+        pass
+
+
+def _start(proc) -> None:
+    """``proc.start()``, also from a daemonic process (a Dask worker): the child is sent
+    SIGTERM when its parent dies (:func:`pamsim.signals.child_setup`), which is what
+    multiprocessing's refusal to fork there protects against."""
+    config = multiprocessing.current_process()._config
+    daemon = config.pop("daemon", None)
+    try:
+        proc.start()
+    finally:
+        if daemon is not None:
+            config["daemon"] = daemon
 
 
 class Child:
     """A forked process running ``target(conn, *args)``, with a pipe and its own
-    temporary folder (``$TMPDIR``), removed by :meth:`stop`."""
+    temporary folder (``$TMPDIR``), removed by :meth:`stop`. The child leads a session
+    of its own: :meth:`stop` ends every process in it (what user code forked), and
+    what it prints goes to stderr."""
 
     def __init__(self, target: Callable, *args, name: str = "worker") -> None:
         self.tmp = tempfile.mkdtemp(prefix=f"pamsim-{name}-")
@@ -99,7 +165,11 @@ class Child:
         self.conn, child_conn = ctx.Pipe(duplex=True)
         self.proc = ctx.Process(target=_child_main, daemon=True,
                                 args=(child_conn, os.getpid(), self.tmp, target, args))
-        self.proc.start()
+        try:  # what the command printed so far is not the child's to write again
+            sys.stdout.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+        _start(self.proc)
         child_conn.close()
 
     @property
@@ -131,8 +201,16 @@ class Child:
             if self.proc.is_alive():
                 self.proc.kill()
                 self.proc.join(grace_s)
+        self.end_group()
         self.conn.close()
         shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def end_group(self) -> None:
+        """SIGKILL to every process left in the child's session (it has ended)."""
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (OSError, TypeError):  # none left (or never started)
+            pass
 
 
 def stop_all(children: list[Child], grace_s: float = STOP_GRACE_S) -> None:
@@ -206,11 +284,15 @@ class WorkerPool:
 
     def imap_unordered(self, fn: Callable, items: Sequence, *,
                        timeout_s: float | Callable[[Any], float | None] | None = None,
-                       more: Callable[[int, Outcome], Iterable] | None = None
+                       more: Callable[[int, Outcome], Iterable] | None = None,
+                       retire: Callable[[Any], bool] | None = None
                        ) -> Iterator[tuple[int, Outcome]]:
         """``(index, Outcome)`` of ``fn(item)`` for every item, as tasks end.
 
         ``timeout_s`` (a number, or a function of the item) is a task's time limit [s].
+        ``retire(item)``, if given and true, ends the worker after that item's task
+        instead of keeping it for the next (a task that ran user code: whatever it did
+        to its process reaches no other task).
         ``more(index, outcome)``, if given, is called as each task ends, before it is
         yielded; the items it returns are run too, with the next indices (tasks that
         wait for the results of others: a pipeline that keeps every worker busy).
@@ -233,7 +315,7 @@ class WorkerPool:
                         continue
                     busy[w] = (i, None if limit is None else time.monotonic() + limit)
                 if busy:
-                    for i, out in self._collect(busy, timeout_s, items):
+                    for i, out in self._collect(busy, timeout_s, items, retire):
                         for item in (more(i, out) if more is not None else ()):
                             queue.append(len(items))
                             items.append(item)
@@ -241,7 +323,8 @@ class WorkerPool:
         finally:  # abandoned (an exception, or the caller stopped iterating)
             stop_all(list(busy))
 
-    def _collect(self, busy, timeout_s, items) -> Iterator[tuple[int, Outcome]]:
+    def _collect(self, busy, timeout_s, items, retire=None
+                 ) -> Iterator[tuple[int, Outcome]]:
         deadlines = [d for _, d in busy.values() if d is not None]
         wait_s = max(min(deadlines) - time.monotonic(), 0.0) if deadlines else None
         ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], wait_s))
@@ -258,7 +341,10 @@ class WorkerPool:
                 continue
             del busy[w]
             if outcome.status in ("done", "raised"):
-                self._idle.append(w)
+                if retire is not None and retire(items[i]):
+                    w.stop()
+                else:
+                    self._idle.append(w)
             yield i, outcome
 
     @staticmethod
@@ -271,6 +357,10 @@ class WorkerPool:
                             else Outcome("raised", error=value))
         except (EOFError, OSError):
             pass
+        except Exception as exc:  # noqa: BLE001 - a reply this process cannot read
+            w.stop(polite=False)
+            return Outcome("raised", error=RuntimeError(f"its result could not be read "
+                                                        f"back: {_text(exc)}"))
         detail = w.how_ended()
         w.stop(polite=False)
         return Outcome("crashed", detail=detail)

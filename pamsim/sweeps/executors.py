@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import socket
 import time
@@ -16,6 +17,7 @@ from controllers import PAPER_TS
 from ..checks import check_workers
 from ..errors import ConfigError
 from ..locks import FolderLock
+from ..plugins import one_line
 from ..progress import bar
 from ..trajectories import scenario
 from ..workers import WorkerPool
@@ -28,6 +30,7 @@ from .runner import (
     point_row,
     run_point,
     say_native,
+    user_code,
 )
 from .spec import Study, load_spec
 from .store import POINTS_FILE, PointLog, fmt_cell, read_store, rows_in_order
@@ -55,23 +58,41 @@ def _periods(p: Point) -> int:
     return scenario(p.scenario).steps(PAPER_TS, p.cycles + p.warmup_cycles)
 
 
-def _local(points, runner, workers, timeout_s):
-    """Points in worker processes; a worker that dies or hangs costs its point only."""
-    def limit(p: Point) -> float:
-        return timeout_s if timeout_s is not None else point_timeout_s(p.plant, _periods(p))
+def _limit(p: Point, timeout_s: float | None) -> float:
+    """A point's time limit [s]: ``--timeout``, else its estimate's."""
+    return timeout_s if timeout_s is not None else point_timeout_s(p.plant, _periods(p))
 
+
+def _result(out) -> dict:
+    """A point's result from its task's :class:`~pamsim.workers.Outcome`."""
+    if out.status == "done":
+        return out.value
+    if out.status == "raised":  # a worker ignores Ctrl-C: whatever it raised is the point's
+        return {"status": "error", "error": one_line(out.error)}
+    return {"status": out.status, "error": f"its worker process {out.detail}"}
+
+
+def _local(points, runner, workers, timeout_s):
+    """Points in worker processes; a worker that dies or hangs costs its point only, and
+    a worker that ran user code is not used again (what the code did to its process
+    reaches no other point)."""
     with WorkerPool(min(workers, max(len(points), 1))) as pool:
-        for i, out in pool.imap_unordered(runner, points, timeout_s=limit):
-            if out.status == "done":
-                yield points[i], out.value
-            elif out.status == "raised":
-                if not isinstance(out.error, Exception):
-                    raise out.error  # KeyboardInterrupt raised by a runner
-                yield points[i], {"status": "error",
-                                  "error": f"{type(out.error).__name__}: {out.error}"}
-            else:
-                yield points[i], {"status": out.status,
-                                  "error": f"its worker process {out.detail}"}
+        for i, out in pool.imap_unordered(runner, points,
+                                          timeout_s=lambda p: _limit(p, timeout_s),
+                                          retire=user_code):
+            yield points[i], _result(out)
+
+
+def _in_child(point: Point, runner, timeout_s: float | None) -> dict:
+    """``runner(point)`` on a Dask worker: a point with user code runs in a process of its
+    own there (forked, ended with what it started), under its time limit."""
+    if not user_code(point):
+        return runner(point)
+    with WorkerPool(1) as pool:
+        for _, out in pool.imap_unordered(runner, [point], retire=user_code,
+                                          timeout_s=_limit(point, timeout_s)):
+            return _result(out)
+    return {"status": "error", "error": "its process gave no result"}
 
 
 def _serial(points, runner):
@@ -99,7 +120,7 @@ def _reach(address: str) -> None:
                           f"--scheduler a local cluster is started") from None
 
 
-def _dask(points, runner, workers, scheduler, processes=True):
+def _dask(points, runner, workers, scheduler, processes=True, timeout_s=None):
     try:
         from distributed import Client, LocalCluster  # the cluster extra: imported on use
         from distributed import as_completed as dask_completed  # the same
@@ -122,8 +143,10 @@ def _dask(points, runner, workers, scheduler, processes=True):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(runner, points, key=[f"pamsim-point-{p.key}-{p.index}"
-                                                  for p in points], pure=False)
+        futures = client.map(functools.partial(_in_child, runner=runner,
+                                               timeout_s=timeout_s), points,
+                             key=[f"pamsim-point-{p.key}-{p.index}" for p in points],
+                             pure=False)
         by_key = {f.key: p for f, p in zip(futures, points, strict=True)}
         for fut in dask_completed(futures):
             p = by_key[fut.key]
@@ -145,7 +168,7 @@ def _stream(executor, points, runner, workers, scheduler, dask_processes, timeou
         return _serial(points, runner)
     if executor == "local":
         return _local(points, runner, workers, timeout_s)
-    return _dask(points, runner, workers, scheduler, dask_processes)
+    return _dask(points, runner, workers, scheduler, dask_processes, timeout_s)
 
 
 def run_study(study: Study | str | Path, out, *, executor: str = "local",
@@ -188,8 +211,9 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     base_params : PlantParams, optional
         The MuJoCo plant of every point (default: the default plant).
     timeout_s : float, optional
-        A point's time limit with the local executor [s] (default
-        :func:`~.plan.point_timeout_s`).
+        A point's time limit [s] (default :func:`~.plan.point_timeout_s`): with the local
+        executor, and on Dask for the points that run user code (each in a process of
+        its own on its worker).
 
     Returns
     -------

@@ -18,13 +18,16 @@ from ..fmi.foreign import FMUMap
 from ..fmi.native import native_library, say_fallback, unsupported
 from ..laws import is_builtin, make_controller
 from ..plant.params import PlantParams
+from ..plugins import one_line
+from ..signals import is_interruption
 from ..studies.track import TrackSpec, track
 from ..trajectories import scenario
 from ..workers import WorkerPool
 from .points import Point, code_version
 from .spec import METRIC_COLUMNS, MODEL_KEYS
 
-__all__ = ["run_point", "point_row", "check_controllers", "say_native", "SATURATED_FRACTION",
+__all__ = ["run_point", "point_row", "check_controllers", "say_native", "user_code",
+           "SATURATED_FRACTION",
            "STATUSES", "FAILED_STATUSES", "RESUMED_STATUSES", "BUILD_TIMEOUT_S"]
 
 #: A point is "saturated" when its input sits on a limit for more than this
@@ -125,11 +128,19 @@ def run_point(point: Point) -> dict[str, Any]:
         row["error"] = ""
     except (PhysicsError, SafetyStop) as exc:
         row.update(status="diverged", error=f"{type(exc).__name__}: {exc}")
-    except Exception as exc:  # noqa: BLE001 - a failed point is data, the study goes on
+    except BaseException as exc:  # noqa: BLE001 - a failed point is data, the study goes on
+        if is_interruption(exc):  # Ctrl-C or a signal, not the point's own exception
+            raise
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" ({Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
-        row.update(status="error", error=f"{type(exc).__name__}: {exc}{where}")
+        row.update(status="error", error=f"{one_line(exc)}{where}")
     return row
+
+
+def user_code(point: Point) -> bool:
+    """The point runs code pamsim did not write (a ``python:`` law, a foreign FMU): its
+    process is not used for another point after it."""
+    return not is_builtin(point.controller)
 
 
 def say_native(points) -> None:
@@ -160,9 +171,10 @@ def check_controllers(points) -> int:
     user = [p for p in seen.values() if not is_builtin(p.controller)]
     for p in builtin:
         _build_one(p)
-    if user:  # user code: in a worker process, where a crash or a hang is said
+    if user:  # user code: in a worker process each, where a crash or a hang is said
         with WorkerPool(1) as pool:
-            for i, out in pool.imap_unordered(_build_one, user, timeout_s=BUILD_TIMEOUT_S):
+            for i, out in pool.imap_unordered(_build_one, user, timeout_s=BUILD_TIMEOUT_S,
+                                              retire=lambda p: True):
                 if out.status == "raised":
                     raise out.error
                 if out.status != "done":
