@@ -134,6 +134,7 @@ def map_problems(md, fmu_map: FMUMap, params: dict) -> list[str]:
         if v.type not in REAL_TYPES:
             problems.append(f"{key}={name!r} is {v.type}, expected a real "
                             f"({' or '.join(REAL_TYPES[:2])})")
+    problems += _aliases(variables, fmu_map)
     for name, value in params.items():
         v = variables.get(name)
         if v is None:
@@ -146,6 +147,23 @@ def map_problems(md, fmu_map: FMUMap, params: dict) -> list[str]:
                 _convert(v, value)
             except ValueError as exc:
                 problems.append(f"--fmu-param {name}={value!r}: {exc}")
+    return problems
+
+
+def _aliases(variables: dict, fmu_map: FMUMap) -> list[str]:
+    """The output ``u`` sharing a valueReference (of the same type) with an input of the
+    map: the FMU would read back what pamsim set (the angle as the pressure)."""
+    u = variables.get(fmu_map.u)
+    if u is None:
+        return []
+    problems = []
+    for key in ("y", "ref"):
+        v = variables.get(getattr(fmu_map, key))
+        if (v is not None and v.name != u.name and v.valueReference == u.valueReference
+                and v.type == u.type):
+            problems.append(f"u={u.name!r} shares valueReference {u.valueReference} with "
+                            f"the input {key}={v.name!r}: the FMU's output would read back "
+                            f"the input (its modelDescription aliases them)")
     return problems
 
 

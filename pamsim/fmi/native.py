@@ -237,17 +237,23 @@ def native_library():
     except OSError as exc:
         say_fallback(f"the cached native loop {path} cannot be loaded ({exc})")
         return None
-    lib.pamloop_run.restype = c_int
-    lib.pamloop_run.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double),
-                                POINTER(c_longlong), c_char_p, POINTER(c_double), c_long, c_long,
-                                c_double, c_double, c_double, c_double, POINTER(c_double), c_long,
-                                POINTER(_Record),
-                                POINTER(c_long), c_char_p, c_size_t]
-    lib.pamloop_open.restype = c_int
-    lib.pamloop_open.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double), c_long,
-                                 c_double, POINTER(c_double), c_long, POINTER(c_double),
-                                 POINTER(c_long), c_char_p, c_size_t]
-    lib.pamloop_sizeof_config.restype = c_size_t
+    try:  # a library in the cache that is not one of these sources' lacks a function
+        lib.pamloop_run.restype = c_int
+        lib.pamloop_run.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double),
+                                    POINTER(c_longlong), c_char_p, POINTER(c_double), c_long,
+                                    c_long, c_double, c_double, c_double, c_double,
+                                    POINTER(c_double), c_long, POINTER(_Record),
+                                    POINTER(c_long), c_char_p, c_size_t]
+        lib.pamloop_open.restype = c_int
+        lib.pamloop_open.argtypes = [c_void_p, c_void_p, c_void_p, POINTER(c_double), c_long,
+                                     c_double, POINTER(c_double), c_long, POINTER(c_double),
+                                     POINTER(c_long), c_char_p, c_size_t]
+        lib.pamloop_sizeof_config.restype = c_size_t
+    except AttributeError as exc:
+        symbol = _one_line(exc).rsplit(": ", 1)[-1]
+        say_fallback(f"the cached native loop {path} does not export {symbol} (it is not "
+                     f"the library these sources build; remove it to have it built again)")
+        return None
     return lib
 
 

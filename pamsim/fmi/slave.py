@@ -35,6 +35,12 @@ def _loaded(make, name: str):
         return make()
     except OSError as exc:
         raise ConfigError(f"{name}: its binary cannot be loaded here: {exc}") from None
+    except AttributeError as exc:  # ctypes: a function the binary does not export
+        text = " ".join(str(exc).split())
+        symbol = text.rsplit(": ", 1)[-1] if "undefined symbol" in text else text
+        raise ConfigError(f"{name}: its binary does not export {symbol}, a function every "
+                          f"FMU's binary must have (the FMI standard); it cannot be "
+                          f"used") from None
     except Exception as exc:  # noqa: BLE001 - fmpy's "Failed to load shared library"
         if "shared library" not in str(exc):
             raise

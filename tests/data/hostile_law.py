@@ -12,7 +12,6 @@ Law in one mode (a sweep names controllers, not their options).
 """
 
 import os
-import sys
 import time
 import warnings
 

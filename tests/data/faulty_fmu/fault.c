@@ -2,9 +2,11 @@
  * fmi2DoStep renamed to pilaw_doStep, behind this one. The environment variable
  * PAMSIM_TEST_FAULT chooses what happens at the 20th step: "segv" (a segmentation
  * fault), "abort", "exit" (exit(0) inside the step) or "hang" (the step never
- * returns); unset, the law runs as it is.
+ * returns); "print" prints a line on stdout at every step; unset, the law runs as it
+ * is.
  */
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -16,6 +18,10 @@ fmi2Status pilaw_doStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
   static long steps = 0;
   const char *fault = getenv("PAMSIM_TEST_FAULT");
+  if (fault && !strcmp(fault, "print")) {
+    printf("a line from the FMU\n");
+    fflush(stdout);
+  }
   if (fault && ++steps == 20) {
     if (!strcmp(fault, "segv")) raise(SIGSEGV);
     if (!strcmp(fault, "abort")) abort();
