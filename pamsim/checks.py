@@ -19,9 +19,10 @@ from pathlib import Path
 from controllers import PAPER_TS
 
 from .errors import ConfigError
+from .outputs import sidecar_path
 
 __all__ = ["output_file", "output_dir", "input_file", "read_toml", "check_run_length",
-           "check_workers", "cores", "check_name",
+           "check_workers", "cores", "check_name", "own_file", "open_own",
            "IMAGE_SUFFIXES", "MAX_RUN_STEPS", "MAX_RUN_S", "MAX_WORKERS_PER_CORE",
            "MAX_TOML_BYTES"]
 
@@ -104,13 +105,17 @@ def _probe_dir(folder: Path, what: str, shown) -> None:
                           f"{exc.strerror or exc}") from None
 
 
-def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> Path:
+def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None,
+                regular: bool = False) -> Path:
     """Check that ``path`` can be written as a file; returns it as a Path.
 
     Refused: an existing folder, a name without one of ``suffixes`` (when given),
     a parent that is a file or cannot be created or written, an existing file that
-    cannot be opened for writing. Nothing is created: the writer makes a missing parent
-    folder when it writes.
+    cannot be opened for writing, a fifo nothing reads (writing it would block), and
+    with ``regular`` anything but a regular file (a document pamsim rewrites);
+    the sidecar pamsim may write beside it (``FILE.partial.json``) must be a regular
+    file or missing. Nothing is created: the writer makes a missing parent folder when
+    it writes.
 
     >>> output_file("out/fig.png", "--plot", suffixes=IMAGE_SUFFIXES).name
     'fig.png'
@@ -123,13 +128,17 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None) -> 
         raise ConfigError(f"{_where(what, path)}: expected a file name ending in "
                           f"{' or '.join(suffixes)}")
     _probe_dir(path.parent, what, path)
+    own_file(sidecar_path(path), f"{what}'s partial sidecar")
     if path.exists():
-        try:
-            with path.open("ab"):
-                pass
+        kind = path.stat().st_mode
+        if regular and not stat.S_ISREG(kind):
+            raise ConfigError(f"{_where(what, path)} is {_kind(kind)}, not a regular file")
+        try:  # without blocking: a fifo nothing reads is refused, not waited on
+            os.close(os.open(path, os.O_WRONLY | os.O_APPEND | os.O_NONBLOCK))
         except OSError as exc:
-            raise ConfigError(f"{_where(what, path)}: cannot be written: "
-                              f"{exc.strerror or exc}") from None
+            why = ("a named pipe (fifo) that nothing reads" if exc.errno == errno.ENXIO
+                   else f"cannot be written: {exc.strerror or exc}")
+            raise ConfigError(f"{_where(what, path)}: {why}") from None
     return path
 
 
@@ -179,6 +188,57 @@ def input_file(path, what: str, *, writable: bool = False,
         raise ConfigError(f"{_where(what, path)} cannot be {verb}: "
                           f"{exc.strerror or exc}") from None
     return path
+
+
+def _kind(mode: int) -> str:
+    if stat.S_ISLNK(mode):
+        return "a symbolic link"
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def _not_own(path, what: str, kind: str) -> ConfigError:
+    return ConfigError(f"{what} {str(path)!r} is {kind}, not a regular file: pamsim reads "
+                       f"and writes the files it names in its folders itself, and follows "
+                       f"no link and opens no pipe there; remove it")
+
+
+def own_file(path, what: str) -> Path:
+    """``path``, a file pamsim names itself inside a folder (a lock, a store, a summary,
+    a sidecar), if it is a regular file or is missing; a ConfigError naming it if it is
+    a symbolic link, a folder, a fifo, a device or a socket (a link would write
+    elsewhere, a fifo would block)."""
+    path = Path(path)
+    try:
+        mode = os.lstat(path).st_mode
+    except OSError:  # missing (or its folder is): the writer makes it
+        return path
+    if not stat.S_ISREG(mode):
+        raise _not_own(path, what, _kind(mode))
+    return path
+
+
+def open_own(path, flags: int, what: str, mode: int = 0o644) -> int:
+    """``os.open(path, flags)`` of a file pamsim names itself inside a folder, without
+    following a link (``O_NOFOLLOW``) and without blocking on a fifo; a ConfigError naming
+    it when it is not a regular file (:func:`own_file`). Returns the descriptor."""
+    extra = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | os.O_CLOEXEC
+    try:
+        fd = os.open(path, flags | extra, mode)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise _not_own(path, what, "a symbolic link") from None
+        if exc.errno in (errno.ENXIO, errno.EISDIR):  # a fifo without a reader, a folder
+            own_file(path, what)
+        raise
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise _not_own(path, what, _kind(st.st_mode))
+    if extra & getattr(os, "O_NONBLOCK", 0):
+        os.set_blocking(fd, True)
+    return fd
 
 
 def read_toml(path, what: str) -> dict:

@@ -1,7 +1,8 @@
 """A folder used by one run at a time: an advisory lock that names its holder.
 
 :class:`FolderLock` takes an exclusive ``flock`` on ``FOLDER/.pamsim-lock`` and writes
-who holds it (process id, host, start time, command). A second run on the same
+who holds it (process id, host, start time, command); the lock file is opened without
+following a link and must be a regular file. A second run on the same
 folder is refused with a :class:`~pamsim.errors.ConfigError` naming the holder. The
 operating system drops the lock when its process ends however it ends, so the lock
 of a process that died (``kill -9``, a power cut) is taken over by the next run,
@@ -19,6 +20,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
+from .checks import open_own
 from .errors import ConfigError
 
 __all__ = ["FolderLock", "LOCK_FILE"]
@@ -78,7 +80,8 @@ class FolderLock:
             p = p.parent
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / LOCK_FILE
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        # never through a link (a planted one would truncate the file it points to)
+        fd = open_own(path, os.O_RDWR | os.O_CREAT, f"{self.what}'s lock file")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

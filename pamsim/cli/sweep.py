@@ -8,16 +8,18 @@ import sys
 from pathlib import Path
 
 from .. import sweeps
-from ..checks import check_workers, input_file, output_dir
+from ..checks import check_workers, input_file, output_dir, own_file
 from ..docblocks import read_block
 from ..errors import ConfigError
-from ..locks import FolderLock
+from ..locks import LOCK_FILE, FolderLock
+from ..sweeps.cluster import DASK_LOG
 from ..sweeps.executors import EXECUTORS, read_sweep, run_study
 from ..sweeps.plan import CONFIRM_POINTS, MIN_TIMEOUT_S, TIMEOUT_FACTOR, check_plan, plan
 from ..sweeps.points import expand
-from ..sweeps.report import REPORT_BLOCK, md_table, write_report
+from ..sweeps.report import REPORT_BLOCK, check_report_files, md_table, write_report
 from ..sweeps.runner import FAILED_STATUSES, check_controllers
 from ..sweeps.spec import load_spec
+from ..sweeps.store import POINTS_FILE
 from .common import add_plant_params_arg, finite_float, plant_params
 
 __all__ = ["register", "run"]
@@ -44,6 +46,10 @@ def _failures(rows) -> int:
 
 def _check_outputs(args, out: Path, study) -> None:
     output_dir(out, "--out")
+    for name, what in ((LOCK_FILE, "--out's lock file"), (POINTS_FILE, "the points file"),
+                       (DASK_LOG, "Dask's log")):
+        own_file(out / name, what)  # a link or a fifo planted in the folder: refused
+    check_report_files(study, out, args.fig_dir)
     if args.fig_dir:
         output_dir(args.fig_dir, "--fig-dir")
     if args.doc:

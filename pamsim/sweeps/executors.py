@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-import socket
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -14,13 +14,14 @@ from urllib.parse import urlsplit
 
 from controllers import PAPER_TS
 
-from ..checks import check_workers
+from ..checks import check_workers, own_file
 from ..errors import ConfigError
 from ..locks import FolderLock
 from ..plugins import one_line
 from ..progress import bar
 from ..trajectories import scenario
 from ..workers import WorkerPool
+from .cluster import CONNECT_TIMEOUT_S, DASK_LOG, logs_to, probe
 from .plan import check_plan, plan, point_timeout_s
 from .points import Point, expand
 from .runner import (
@@ -35,13 +36,10 @@ from .runner import (
 from .spec import Study, load_spec
 from .store import POINTS_FILE, PointLog, fmt_cell, read_store, rows_in_order
 
-__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS"]
+__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS", "CONNECT_TIMEOUT_S"]
 
 #: Where points run.
 EXECUTORS = ("local", "dask", "serial")
-#: How long to wait for a Dask scheduler to answer [s] (distributed's own default is
-#: 30 s); a scheduler on a LAN answers in milliseconds.
-CONNECT_TIMEOUT_S = 5.0
 
 
 @dataclass
@@ -101,7 +99,8 @@ def _serial(points, runner):
 
 
 def _reach(address: str) -> None:
-    """Fail fast on a TCP scheduler address nothing listens on (or that is malformed)."""
+    """Fail fast on a TCP scheduler address nothing listens on, that does not answer
+    within :data:`CONNECT_TIMEOUT_S` or that is not a Dask scheduler (or is malformed)."""
     url = urlsplit(address if "://" in address else f"tcp://{address}")
     if url.scheme != "tcp":
         return  # tls://, ucx://, inproc://: left to distributed
@@ -112,12 +111,7 @@ def _reach(address: str) -> None:
     if not host or port is None:
         raise ConfigError(f"--scheduler {address!r}: expected tcp://HOST:PORT, e.g. "
                           f"tcp://10.0.0.5:8786")
-    try:
-        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
-    except OSError as exc:
-        raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: "
-                          f"{exc.strerror or exc}; is it running (dask scheduler)? Without "
-                          f"--scheduler a local cluster is started") from None
+    probe(address, host, port)
 
 
 def _dask(points, runner, workers, scheduler, processes=True, timeout_s=None):
@@ -243,9 +237,13 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
             done, todo, unique = _todo(log, pts, retry_failed, say)
             say(f"{len(pts)} points, {len(pts) - len(todo)} already in {log.path}, "
                 f"{len(unique)} to run ({executor})")
-            stream = _stream(executor, unique, runner, workers, scheduler, dask_processes,
-                             timeout_s)
-            _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
+            quiet = (logs_to(Path(out) / DASK_LOG, say) if executor == "dask" and unique
+                     else contextlib.nullcontext())
+            with quiet:  # distributed's logging in a file, off the terminal
+                stream = _stream(executor, unique, runner, workers, scheduler,
+                                 dask_processes, timeout_s)
+                _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled,
+                        say)
         finally:
             log.close()
     return done, todo, unique, log.path
@@ -321,7 +319,7 @@ def read_sweep(study: Study | str | Path, out, *, base_params=None,
     if not isinstance(study, Study):
         study = load_spec(study)
     say = progress or (lambda message: None)
-    path = Path(out) / POINTS_FILE
+    path = own_file(Path(out) / POINTS_FILE, "the points file")
     if not path.is_file():
         raise ConfigError(f"no {path} to report on; run the study first")
     header, stored, problems = read_store(path)

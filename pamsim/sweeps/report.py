@@ -12,14 +12,16 @@ from typing import Any
 import numpy as np
 
 from .. import plotting
+from ..checks import own_file
 from ..docblocks import replace_block
 from ..laws import PAPER_LAW_NAMES
+from ..outputs import replacing
 from .runner import FAILED_STATUSES
 from .spec import MODEL_KEYS, Study
 from .store import fmt_cell
 
-__all__ = ["summarize", "write_report", "md_table", "plot_rmste_vs", "plot_stability",
-           "plot_pairs", "REPORT_BLOCK"]
+__all__ = ["summarize", "write_report", "check_report_files", "FIGURES", "md_table",
+           "plot_rmste_vs", "plot_stability", "plot_pairs", "REPORT_BLOCK"]
 
 #: Kind of the generated blocks in documents: ``<!-- sweep-report:begin NAME -->``.
 REPORT_BLOCK = "sweep-report"
@@ -331,6 +333,22 @@ def _summary_lines(study: Study, rows, summary, command: str) -> list[str]:
     return lines
 
 
+#: The names of the figures a study's report draws.
+FIGURES = ("rmste", "stability", "stability-dsmc", "pairs")
+
+
+def check_report_files(study: Study, out, fig_dir=None) -> None:
+    """ConfigError naming the first of the files the report writes by its own names
+    (``summary.csv``, ``summary.md``, the figures) that is there as something other
+    than a regular file (a link, a fifo): checked before the study runs."""
+    out = Path(out)
+    fig_dir = Path(fig_dir) if fig_dir else out
+    for name in ("summary.csv", "summary.md"):
+        own_file(out / name, "the report file")
+    for label in FIGURES:
+        own_file(fig_dir / f"{study.name}_{label}.png", "the report's figure")
+
+
 def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: str = ""
                  ) -> dict[str, Any]:
     """Figures, ``summary.csv`` and ``summary.md`` in ``out`` (figures in ``fig_dir``).
@@ -341,22 +359,22 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
     """
     out = Path(out)
     fig_dir = Path(fig_dir) if fig_dir else out
+    plots = [("rmste", plot_rmste_vs, {}),
+             ("stability", plot_stability, {"controller": "dfismc"}),
+             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
+             ("pairs", plot_pairs, {})]
+    check_report_files(study, out, fig_dir)
     fig_dir.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(rows)
-    with (out / "summary.csv").open("w", newline="") as f:
+    with replacing(out / "summary.csv") as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["scenario"])
         w.writeheader()
         for s in summary:
             w.writerow({k: fmt_cell(v) for k, v in s.items()})
     figs = {}
-    stem = study.name
-    plots = [("rmste", plot_rmste_vs, {}),
-             ("stability", plot_stability, {"controller": "dfismc"}),
-             ("stability-dsmc", plot_stability, {"controller": "dsmc"}),
-             ("pairs", plot_pairs, {})]
     for label, fn, kw in plots:
-        p = fn(study, rows, fig_dir / f"{stem}_{label}.png", **kw)
+        p = fn(study, rows, fig_dir / f"{study.name}_{label}.png", **kw)
         if p is not None:
             figs[label] = p
     lines = _summary_lines(study, rows, summary, command)
@@ -364,9 +382,10 @@ def write_report(study: Study, rows, out, *, fig_dir=None, doc=None, command: st
     md_dir = Path(doc).parent if doc else out
     fig_md = "\n".join(f"\n![{study.name} {label}]({os.path.relpath(p, md_dir)})"
                        for label, p in figs.items())
-    (out / "summary.md").write_text(body + "\n" + "\n".join(
-        f"\n![{study.name} {label}]({os.path.relpath(p, out)})" for label, p in figs.items())
-        + "\n")
+    with replacing(out / "summary.md") as tmp:
+        tmp.write_text(body + "\n" + "\n".join(
+            f"\n![{study.name} {label}]({os.path.relpath(p, out)})"
+            for label, p in figs.items()) + "\n")
     if doc:
         replace_block(doc, REPORT_BLOCK, f"{body}\n{fig_md}", label=study.name)
     return {"summary": summary, "figures": figs}

@@ -1,6 +1,8 @@
 """``points.csv``: a study's results, one row per finished point, safe to resume.
 
-Each row is handed to the operating system in one ``write`` of a whole line on a
+The file is opened without following a link and must be a regular file (a link or
+a fifo planted in the folder is refused, naming it). Each row is handed to the
+operating system in one ``write`` of a whole line on a
 file opened for appending, and forced to disk, so the file only ever ends on a
 whole row or on the part of one that an interruption cut. Reading it back, every
 line is checked (UTF-8, its number of cells, numbers where numbers belong, a known
@@ -20,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..checks import open_own, own_file
 from ..errors import ConfigError, shown
 from .runner import STATUSES
 
@@ -85,11 +88,18 @@ def _check(cells: list[str], header: list[str]) -> dict[str, str]:
     return row
 
 
+def _read(path: Path) -> bytes:
+    """The bytes of a points file, opened without following a link (ConfigError naming
+    a link, a fifo or a folder)."""
+    with os.fdopen(open_own(path, os.O_RDONLY, "the points file"), "rb") as f:
+        return f.read()
+
+
 def read_store(path: Path) -> tuple[list[str] | None, dict[str, dict[str, str]], list[str]]:
     """``(header, rows by key, problems)`` of a points file; a later row of a key
     replaces an earlier one, and every line that cannot be used is a problem naming
     the file and the line."""
-    data = path.read_bytes()
+    data = _read(path)
     lines = data.split(b"\n")
     cut = lines.pop() if lines else b""  # what follows the last newline
     if not lines:
@@ -131,7 +141,7 @@ class PointLog:
         self.done: dict[str, dict[str, str]] = {}
         self.problems: list[str] = []
         header = None
-        if self.path.exists() and self.path.stat().st_size:
+        if own_file(self.path, "the points file").exists() and self.path.stat().st_size:
             header, self.done, self.problems = read_store(self.path)
             if header is not None and header != self.columns:
                 raise ConfigError(
@@ -139,11 +149,12 @@ class PointLog:
                     f"{shown(header, 300)}, this study's are {shown(self.columns, 300)}); "
                     f"use another --out")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        self._fd = open_own(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND,
+                            "the points file")
         try:
             if header is None:
                 self._write(self._line(self.columns))
-            elif not self.path.read_bytes().endswith(b"\n"):
+            elif not _read(self.path).endswith(b"\n"):
                 self._write(b"\r\n")  # end the cut line: the next row starts afresh
         except BaseException:
             os.close(self._fd)
