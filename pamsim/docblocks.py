@@ -41,7 +41,12 @@ def _span(text: str, kind: str, label: str, path: Path) -> tuple[int, int]:
 def read_block(path, kind: str, label: str = "") -> str:
     """The text of a block, without its marks and outer newlines."""
     path = Path(path)
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path} is not UTF-8 text; expected a markdown file") from None
     start, stop = _span(text, kind, label, path)
     return text[start:stop].strip("\n")
 

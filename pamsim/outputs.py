@@ -13,6 +13,7 @@ complete run over the same path removes the stale sidecar.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import stat
@@ -28,6 +29,16 @@ SIDECAR_SUFFIX = ".partial.json"
 def _regular_or_missing(path: Path) -> bool:
     try:
         return stat.S_ISREG(path.stat().st_mode)
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+
+
+def _regular_or_missing_here(path: Path) -> bool:
+    """Like :func:`_regular_or_missing`, without following a link."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
     except FileNotFoundError:
         return True
     except OSError:
@@ -73,6 +84,9 @@ def mark(path, reason: str | None, record=None) -> None:
     if reason is None:
         side.unlink(missing_ok=True)
         return
+    if not _regular_or_missing_here(side):  # a link or a fifo planted where it goes
+        raise OSError(errno.EEXIST, "not a regular file, left as it is (the partial "
+                      "sidecar)", str(side))
     doc = {"partial": True, "reason": reason, "file": Path(path).name}
     if record is not None:
         doc.update(periods=len(record), planned_periods=record.meta.get("n_steps"),

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ..checks import output_file
+from ..outputs import replacing
 from ..recording.files import check_recording_enabled
 from ..studies import bench
 from .common import add_plant_params_arg, plant_params, print_json
@@ -17,12 +18,12 @@ __all__ = ["register", "run"]
 def run(args: argparse.Namespace) -> int:
     check_recording_enabled("the recording benchmark")
     if args.write:
-        output_file(args.write, "--write", suffixes=(".md",))
+        output_file(args.write, "--write", suffixes=(".md",), regular=True)
     res = bench.run(skip_reproduce=args.skip_reproduce, params=plant_params(args))
     if args.write:
         cmd = "pamsim bench --write " + str(args.write)
-        args.write.parent.mkdir(parents=True, exist_ok=True)
-        args.write.write_text(bench.performance_markdown(res, cmd))
+        with replacing(args.write) as tmp:  # written whole
+            tmp.write_text(bench.performance_markdown(res, cmd))
     doc = {k: res[k] for k in bench.JSON_KEYS}
     if args.json:
         print_json(doc)

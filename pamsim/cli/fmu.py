@@ -7,8 +7,8 @@ import json
 import zipfile
 from pathlib import Path
 
-from ..checks import IMAGE_SUFFIXES, output_dir, output_file
-from ..docblocks import replace_block
+from ..checks import IMAGE_SUFFIXES, input_file, output_dir, output_file
+from ..docblocks import read_block, replace_block
 from ..errors import ConfigError
 from ..fmi.build import build_fmu
 from ..fmi.description import CONTROLLERS, FMI_VERSIONS
@@ -89,9 +89,17 @@ def run_system(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_block(path, kind: str) -> None:
+    """The ``--write`` file is a regular markdown file holding the block to replace:
+    checked before the run (a fifo would block, a missing block would lose the run)."""
+    input_file(path, "--write", writable=True)
+    output_file(path, "--write", suffixes=(".md",), regular=True)
+    read_block(path, kind)
+
+
 def run_exchange(args: argparse.Namespace) -> int:
     if args.write is not None:
-        output_file(args.write, "--write", suffixes=(".md",))
+        _check_block(args.write, "fmu-exchange")
     table = exchange_block(exchange_study(args.controller), args.controller)
     print(table)
     if args.write is not None:
@@ -101,7 +109,7 @@ def run_exchange(args: argparse.Namespace) -> int:
 
 def run_versions(args: argparse.Namespace) -> int:
     if args.write is not None:
-        output_file(args.write, "--write", suffixes=(".md",))
+        _check_block(args.write, "fmu-versions")
     table = versions_block()
     print(table)
     if args.write is not None:

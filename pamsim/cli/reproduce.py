@@ -8,8 +8,9 @@ from pathlib import Path
 
 from controllers import PAPER_TS
 
-from ..checks import check_run_length, check_workers, output_dir
+from ..checks import check_run_length, check_workers, output_dir, output_file, own_file
 from ..errors import ConfigError
+from ..locks import LOCK_FILE
 from ..recording.viewer import open_viewer, viewer_command
 from ..studies.reproduce import DEFAULT_WORKERS, reproduce
 from ..studies.track import DEFAULT_WARMUP_CYCLES
@@ -31,6 +32,11 @@ def run(args: argparse.Namespace) -> int:
     check_rerun(args, many=True)
     output_dir(args.out, "--out")
     output_dir(args.out / "img", "--out")
+    for name, suffix in (("results.md", ".md"), ("results.json", ".json")):
+        # a folder, a link or a fifo where the report goes: refused before the run
+        output_file(own_file(args.out / name, "the report"), "--out", suffixes=(suffix,),
+                    regular=True)
+    own_file(args.out / LOCK_FILE, "--out's lock file")
 
     cmd = "pamsim reproduce " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else \
         "pamsim reproduce"

@@ -75,7 +75,8 @@ def recording_files(paths: Iterable[str | Path]) -> list[str]:
             found = sorted(p.glob("*.rrd"))
             if not found:
                 raise ConfigError(f"no .rrd file in folder {str(p)!r}")
-            files += [str(f) for f in found]
+            # each one checked before it is opened: a fifo named *.rrd would block
+            files += [str(input_file(f, "recording")) for f in found]
         else:  # a file: a fifo, a device or a missing one is named
             files.append(str(input_file(p, "recording")))
     if not files:

@@ -34,12 +34,15 @@ import numpy as np
 from controllers import DEFAULT_VARIANT
 
 from .. import __version__
+from ..checks import own_file
 from ..fmi.native import native_library, open_loop
 from ..identification.report import plot_fits, table2_markdown
 from ..identification.runner import report_from_fits, run_experiment
 from ..identification.signals import CHOSEN_EXPERIMENT, paper_experiments
 from ..laws import BASELINE_NAMES, PAPER_LAW_NAMES, gains, load_tuned
+from ..locks import FolderLock
 from ..metrics import cycle_rmste, learning_summary
+from ..outputs import replacing
 from ..plant.authority import authority, authority_sim_s
 from ..plant.factory import PlantFactory
 from ..progress import bar
@@ -401,6 +404,10 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
               params=None) -> dict[str, Any]:
     """Run everything and write ``out_dir/results.md``, its figures and results.json.
 
+    The folder is locked while it runs (:class:`pamsim.locks.FolderLock`: a second
+    reproduction into it is refused, naming the first), and each file is written
+    whole, through a temporary file.
+
     Parameters
     ----------
     out_dir : path-like
@@ -437,8 +444,15 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
         printed law, DSMC with its observer), the retuned runs and the validation
         (:mod:`pamsim.studies.validate`), and leaves out ``runs`` (machine-dependent).
     """
+    with FolderLock(out_dir, "--out"):  # one reproduction into a folder at a time
+        return _reproduce(Path(out_dir), workers, cycles, warmup_cycles, rerun_dir, progress,
+                          command, params)
+
+
+def _reproduce(out_dir: Path, workers: int, cycles: int, warmup_cycles: int, rerun_dir,
+               progress: bool, command: str, params) -> dict[str, Any]:
+    """:func:`reproduce` with ``out_dir`` locked."""
     wall0 = time.perf_counter()
-    out_dir = Path(out_dir)
     img = out_dir / "img"
     img.mkdir(parents=True, exist_ok=True)
     if rerun_dir is not None:
@@ -464,7 +478,8 @@ def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict
     md = results_markdown(table2_markdown(ident), rows, tuned, meta, figures,
                           data_file(DISCUSSION_FILE).read_text(), auth)
     val_md = validate.section(val_doc)
-    (out_dir / "results.md").write_text(md.rstrip("\n") + "\n\n" + val_md)
+    with replacing(own_file(out_dir / "results.md", "the report")) as tmp:
+        tmp.write_text(md.rstrip("\n") + "\n\n" + val_md)
     sim_s = float(sum(r["sim_s"] for r in runs))
     doc = {"identification": ident.to_json_dict(), "rows": rows["paper"],
            "beyond_rows": rows["beyond"], "wall_s": meta["wall_s"], "sim_s": sim_s,
@@ -474,5 +489,6 @@ def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict
             "variant_rows": rows["printed"] + rows["observer"],
             "retuned_rows": rows["retuned"],
             "retuned_gains": {k: tuned[k] for k in PAPER_LAW_NAMES}, "validation": val_doc}
-    (out_dir / "results.json").write_text(json.dumps(full, indent=1) + "\n")
+    with replacing(own_file(out_dir / "results.json", "the report")) as tmp:
+        tmp.write_text(json.dumps(full, indent=1) + "\n")
     return doc
