@@ -7,7 +7,8 @@ working folder), "base" (its 20th step raises a BaseException of its own), "kbd"
 raises an exception class of its own), "last" (``last`` holds strings), "str" (its
 20th step raises an exception whose ``__str__`` raises), "print" (every step prints),
 "fork" (its constructor forks a process that sleeps, its process id written to
-``$HOSTILE_PIDS`` when set) or "ok". The classes below are
+``$HOSTILE_PIDS`` when set), "noisy" (its 20th step logs a traceback through
+distributed's logger and writes one on stderr) or "ok". The classes below are
 Law in one mode (a sweep names controllers, not their options).
 """
 
@@ -66,6 +67,15 @@ class Law:
         self.k += 1
         if self.mode == "print":
             print("a line from the user's law")
+        if self.k == self.at and self.mode == "noisy":
+            import logging
+            import sys
+
+            try:
+                raise ZeroDivisionError("division by zero")
+            except ZeroDivisionError:
+                logging.getLogger("distributed.worker").exception("noise from the law")
+            print("Traceback (most recent call last): the law's own noise", file=sys.stderr)
         if self.k == self.at:
             fault = {"base": OwnBase("own base"), "kbd": KeyboardInterrupt("own"),
                      "exit": SystemExit(3), "own": OwnError("own error"),
@@ -84,6 +94,5 @@ def _mode(mode):
     return One
 
 
-Patch, Base, Kbd, Own, Warn, Fork, Print = (_mode(m) for m in
-                                             ("patch", "base", "kbd", "own", "warn", "fork",
-                                              "print"))
+Patch, Base, Kbd, Own, Warn, Fork, Print, Noisy = (
+    _mode(m) for m in ("patch", "base", "kbd", "own", "warn", "fork", "print", "noisy"))
