@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
-import socket
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -13,12 +14,14 @@ from urllib.parse import urlsplit
 
 from controllers import PAPER_TS
 
-from ..checks import check_workers
+from ..checks import check_workers, own_file
 from ..errors import ConfigError
 from ..locks import FolderLock
+from ..plugins import one_line
 from ..progress import bar
 from ..trajectories import scenario
 from ..workers import WorkerPool
+from .cluster import CONNECT_TIMEOUT_S, DASK_LOG, logs_to, probe
 from .plan import check_plan, plan, point_timeout_s
 from .points import Point, expand
 from .runner import (
@@ -28,17 +31,15 @@ from .runner import (
     point_row,
     run_point,
     say_native,
+    user_code,
 )
 from .spec import Study, load_spec
 from .store import POINTS_FILE, PointLog, fmt_cell, read_store, rows_in_order
 
-__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS"]
+__all__ = ["StudyResult", "run_study", "read_sweep", "EXECUTORS", "CONNECT_TIMEOUT_S"]
 
 #: Where points run.
 EXECUTORS = ("local", "dask", "serial")
-#: How long to wait for a Dask scheduler to answer [s] (distributed's own default is
-#: 30 s); a scheduler on a LAN answers in milliseconds.
-CONNECT_TIMEOUT_S = 5.0
 
 
 @dataclass
@@ -55,23 +56,41 @@ def _periods(p: Point) -> int:
     return scenario(p.scenario).steps(PAPER_TS, p.cycles + p.warmup_cycles)
 
 
-def _local(points, runner, workers, timeout_s):
-    """Points in worker processes; a worker that dies or hangs costs its point only."""
-    def limit(p: Point) -> float:
-        return timeout_s if timeout_s is not None else point_timeout_s(p.plant, _periods(p))
+def _limit(p: Point, timeout_s: float | None) -> float:
+    """A point's time limit [s]: ``--timeout``, else its estimate's."""
+    return timeout_s if timeout_s is not None else point_timeout_s(p.plant, _periods(p))
 
+
+def _result(out) -> dict:
+    """A point's result from its task's :class:`~pamsim.workers.Outcome`."""
+    if out.status == "done":
+        return out.value
+    if out.status == "raised":  # a worker ignores Ctrl-C: whatever it raised is the point's
+        return {"status": "error", "error": one_line(out.error)}
+    return {"status": out.status, "error": f"its worker process {out.detail}"}
+
+
+def _local(points, runner, workers, timeout_s):
+    """Points in worker processes; a worker that dies or hangs costs its point only, and
+    a worker that ran user code is not used again (what the code did to its process
+    reaches no other point)."""
     with WorkerPool(min(workers, max(len(points), 1))) as pool:
-        for i, out in pool.imap_unordered(runner, points, timeout_s=limit):
-            if out.status == "done":
-                yield points[i], out.value
-            elif out.status == "raised":
-                if not isinstance(out.error, Exception):
-                    raise out.error  # KeyboardInterrupt raised by a runner
-                yield points[i], {"status": "error",
-                                  "error": f"{type(out.error).__name__}: {out.error}"}
-            else:
-                yield points[i], {"status": out.status,
-                                  "error": f"its worker process {out.detail}"}
+        for i, out in pool.imap_unordered(runner, points,
+                                          timeout_s=lambda p: _limit(p, timeout_s),
+                                          retire=user_code):
+            yield points[i], _result(out)
+
+
+def _in_child(point: Point, runner, timeout_s: float | None) -> dict:
+    """``runner(point)`` on a Dask worker: a point with user code runs in a process of its
+    own there (forked, ended with what it started), under its time limit."""
+    if not user_code(point):
+        return runner(point)
+    with WorkerPool(1) as pool:
+        for _, out in pool.imap_unordered(runner, [point], retire=user_code,
+                                          timeout_s=_limit(point, timeout_s)):
+            return _result(out)
+    return {"status": "error", "error": "its process gave no result"}
 
 
 def _serial(points, runner):
@@ -80,7 +99,8 @@ def _serial(points, runner):
 
 
 def _reach(address: str) -> None:
-    """Fail fast on a TCP scheduler address nothing listens on (or that is malformed)."""
+    """Fail fast on a TCP scheduler address nothing listens on, that does not answer
+    within :data:`CONNECT_TIMEOUT_S` or that is not a Dask scheduler (or is malformed)."""
     url = urlsplit(address if "://" in address else f"tcp://{address}")
     if url.scheme != "tcp":
         return  # tls://, ucx://, inproc://: left to distributed
@@ -91,15 +111,10 @@ def _reach(address: str) -> None:
     if not host or port is None:
         raise ConfigError(f"--scheduler {address!r}: expected tcp://HOST:PORT, e.g. "
                           f"tcp://10.0.0.5:8786")
-    try:
-        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
-    except OSError as exc:
-        raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: "
-                          f"{exc.strerror or exc}; is it running (dask scheduler)? Without "
-                          f"--scheduler a local cluster is started") from None
+    probe(address, host, port)
 
 
-def _dask(points, runner, workers, scheduler, processes=True):
+def _dask(points, runner, workers, scheduler, processes=True, timeout_s=None):
     try:
         from distributed import Client, LocalCluster  # the cluster extra: imported on use
         from distributed import as_completed as dask_completed  # the same
@@ -122,8 +137,10 @@ def _dask(points, runner, workers, scheduler, processes=True):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(runner, points, key=[f"pamsim-point-{p.key}-{p.index}"
-                                                  for p in points], pure=False)
+        futures = client.map(functools.partial(_in_child, runner=runner,
+                                               timeout_s=timeout_s), points,
+                             key=[f"pamsim-point-{p.key}-{p.index}" for p in points],
+                             pure=False)
         by_key = {f.key: p for f, p in zip(futures, points, strict=True)}
         for fut in dask_completed(futures):
             p = by_key[fut.key]
@@ -145,7 +162,7 @@ def _stream(executor, points, runner, workers, scheduler, dask_processes, timeou
         return _serial(points, runner)
     if executor == "local":
         return _local(points, runner, workers, timeout_s)
-    return _dask(points, runner, workers, scheduler, dask_processes)
+    return _dask(points, runner, workers, scheduler, dask_processes, timeout_s)
 
 
 def run_study(study: Study | str | Path, out, *, executor: str = "local",
@@ -188,8 +205,9 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     base_params : PlantParams, optional
         The MuJoCo plant of every point (default: the default plant).
     timeout_s : float, optional
-        A point's time limit with the local executor [s] (default
-        :func:`~.plan.point_timeout_s`).
+        A point's time limit [s] (default :func:`~.plan.point_timeout_s`): with the local
+        executor, and on Dask for the points that run user code (each in a process of
+        its own on its worker).
 
     Returns
     -------
@@ -219,9 +237,13 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
             done, todo, unique = _todo(log, pts, retry_failed, say)
             say(f"{len(pts)} points, {len(pts) - len(todo)} already in {log.path}, "
                 f"{len(unique)} to run ({executor})")
-            stream = _stream(executor, unique, runner, workers, scheduler, dask_processes,
-                             timeout_s)
-            _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled, say)
+            quiet = (logs_to(Path(out) / DASK_LOG, say) if executor == "dask" and unique
+                     else contextlib.nullcontext())
+            with quiet:  # distributed's logging in a file, off the terminal
+                stream = _stream(executor, unique, runner, workers, scheduler,
+                                 dask_processes, timeout_s)
+                _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled,
+                        say)
         finally:
             log.close()
     return done, todo, unique, log.path
@@ -297,7 +319,7 @@ def read_sweep(study: Study | str | Path, out, *, base_params=None,
     if not isinstance(study, Study):
         study = load_spec(study)
     say = progress or (lambda message: None)
-    path = Path(out) / POINTS_FILE
+    path = own_file(Path(out) / POINTS_FILE, "the points file")
     if not path.is_file():
         raise ConfigError(f"no {path} to report on; run the study first")
     header, stored, problems = read_store(path)
