@@ -33,7 +33,8 @@ from ..resources import cache_dir, mjcf_dir
 
 __all__ = ["plugin_library", "load_plugin", "plugin_version", "PluginBuilt", "PluginError",
            "library_name", "find_compiler", "PLUGIN_SOURCES", "MUSCLE_PLUGIN", "JOINT_PLUGIN",
-           "build_plugin", "plugin_abi", "plugin_source_digest", "plugin_source_dir"]
+           "build_plugin", "plugin_abi", "plugin_source_digest", "plugin_source_dir",
+           "plugin_status", "version_string", "wheel_rpath"]
 
 #: The plugins' names in MJCF (``<plugin plugin="...">``).
 MUSCLE_PLUGIN = "pamsim.muscle"
@@ -84,6 +85,15 @@ def plugin_version(path) -> tuple[int, int] | None:
     return (int(m.group(1)), int(m.group(2))) if m else None
 
 
+def version_string(version: int) -> str:
+    """MuJoCo's integer version (``mj_version()``, ``mjVERSION_HEADER``) as "4.2.0".
+
+    >>> version_string(4002000)
+    '4.2.0'
+    """
+    return f"{version // 1_000_000}.{version // 1000 % 1000}.{version % 1000}"
+
+
 def _mujoco():
     import mujoco  # heavy: kept off the import path of pamsim
 
@@ -128,24 +138,51 @@ def _cache_path() -> Path:
     return cache_dir() / "plugin" / h.hexdigest()[:16] / library_name()
 
 
+def _mismatch(path: Path) -> str:
+    """Why ``path`` does not fit the installed MuJoCo and these sources, in one line;
+    empty if it fits."""
+    tag = plugin_version(path)
+    want = (_mujoco()[0].mj_version(), plugin_abi())
+    if tag == want:
+        return ""
+    if tag is None:
+        return (f"the MuJoCo plugin {path} carries no version tag, and MuJoCo "
+                f"{version_string(want[0])} is installed: it is not loaded; reinstall pamsim")
+    fix = (f"install mujoco=={version_string(tag[0])}, or a pamsim wheel built with MuJoCo "
+           f"{version_string(want[0])}" if path == _packaged_path()
+           else "delete it: it is built again on first use")
+    return (f"the MuJoCo plugin {path} was compiled for MuJoCo {version_string(tag[0])} "
+            f"(plugin ABI {tag[1]}), but MuJoCo {version_string(want[0])} (plugin ABI "
+            f"{want[1]}) is installed: it is not loaded; {fix}")
+
+
 def _check(path: Path) -> Path:
     """``path``, if it was compiled for the installed MuJoCo and these sources' ABI."""
-    mujoco = _mujoco()[0]
-    tag = plugin_version(path)
-    want = (mujoco.mj_version(), plugin_abi())
-    if tag != want:
-        what = ("carries no version tag" if tag is None
-                else f"was compiled for MuJoCo {tag[0]} (plugin ABI {tag[1]})")
-        raise PluginError(f"the MuJoCo plugin {path} {what}, but MuJoCo {want[0]} (plugin "
-                          f"ABI {want[1]}) is installed: it is not loaded; reinstall pamsim "
-                          f"for this MuJoCo")
+    why = _mismatch(path)
+    if why:
+        raise PluginError(why)
     return path
 
 
-def build_plugin(target: Path, log: list | None = None) -> Path:
+def _packaged_path() -> Path:
+    return _source_dir() / library_name()
+
+
+def wheel_rpath(platform: str = sys.platform) -> str:
+    """Where a library inside a wheel (``pamsim/mjcf/plugin/``) finds libmujoco: the
+    mujoco package beside pamsim in the same site-packages."""
+    return ("@loader_path" if platform == "darwin" else "$ORIGIN") + "/../../../mujoco"
+
+
+def build_plugin(target: Path, log: list | None = None, *, sources: Path | None = None,
+                 rpath: str | None = None) -> Path:
     """Compile the plugin library to ``target`` (written whole: a half-written library is
-    never seen). ``log`` receives the compiler's command, stderr and return code."""
+    never seen) against the installed MuJoCo. ``log`` receives the compiler's command,
+    stderr and return code; ``sources`` is the folder of pam.c and pam.h (default: the
+    installed ones); ``rpath`` where the library finds libmujoco (default: the installed
+    mujoco's folder; a wheel's library takes :func:`wheel_rpath`)."""
     _, root, lib, include = _mujoco()
+    src = _source_dir() if sources is None else Path(sources)
     if lib is None or not (include / "mujoco" / "mujoco.h").is_file():
         raise PluginError(f"the mujoco wheel at {root} has no libmujoco or no include/ "
                           f"folder; the plugin needs both")
@@ -153,9 +190,8 @@ def build_plugin(target: Path, log: list | None = None) -> Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="pamsim-plugin-", dir=target.parent) as tmp:
         out = Path(tmp) / target.name
-        cmd = [cc, *_CFLAGS, f"-I{include}", f"-I{_source_dir()}",
-               str(_source_dir() / "pam.c"), "-o", str(out), f"-L{lib.parent}",
-               f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}", "-lm"]
+        cmd = [cc, *_CFLAGS, f"-I{include}", f"-I{src}", str(src / "pam.c"), "-o", str(out),
+               f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{rpath or lib.parent}", "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if log is not None:
             log.append({"cmd": cmd, "stderr": proc.stderr, "returncode": proc.returncode})
@@ -174,7 +210,7 @@ def plugin_library() -> Path:
     (built on first use: a C compiler is needed then). PluginError names what is
     missing, or the version of a library that does not fit the installed MuJoCo.
     """
-    packaged = _source_dir() / library_name()
+    packaged = _packaged_path()
     if packaged.is_file():
         return _check(packaged)
     target = _cache_path()
@@ -188,6 +224,27 @@ def plugin_library() -> Path:
             warnings.warn(f"built pamsim's MuJoCo plugin into {target} (once for these "
                           f"sources and this MuJoCo)", PluginBuilt, stacklevel=2)
     return _check(target)
+
+
+def plugin_status() -> dict:
+    """Which plugin library :func:`plugin_library` would take, looked at without building
+    or loading anything: ``path`` (where it is, or where it would be built), ``source``
+    ("packaged": the wheel's; "cache": built on first use; "missing": not built yet),
+    ``mujoco_version`` and ``abi`` it was compiled for (None when missing or untagged),
+    ``installed_mujoco``, ``ok`` (it is there and fits) and ``error`` (one line, or "")."""
+    mujoco = _mujoco()[0]
+    path, source = _packaged_path(), "packaged"
+    if not path.is_file():
+        path, source = _cache_path(), "cache"
+    if not path.is_file():
+        source = "missing"
+    tag = plugin_version(path) if source != "missing" else None
+    error = _mismatch(path) if source != "missing" else ""
+    return {"path": str(path), "source": source,
+            "mujoco_version": version_string(tag[0]) if tag else None,
+            "abi": tag[1] if tag else None,
+            "installed_mujoco": version_string(mujoco.mj_version()),
+            "ok": source != "missing" and not error, "error": error}
 
 
 _LOADED: list[Path] = []
