@@ -1,5 +1,5 @@
-"""``pamsim doctor``: what this machine gives pamsim (versions, the C compiler, an FMU
-build, NI-DAQmx, rerun).
+"""``pamsim doctor``: what this machine gives pamsim (versions, the MuJoCo plugin, the C
+compiler, an FMU build, NI-DAQmx, rerun).
 
 :func:`diagnose` looks, changes nothing outside a temporary folder, and never
 contacts the network: package versions come from their installed metadata,
@@ -27,6 +27,7 @@ from .. import __version__
 from ..errors import ConfigError, PamsimError
 from ..fmi.build import build_fmu, find_compiler
 from ..fmi.description import CONTROLLERS, FMI_VERSIONS
+from ..plant.plugin import plugin_status
 from ..recording.files import rerun_disabled
 from ..resources import fmu_source_dir, mjcf_dir
 from .common import print_json
@@ -42,8 +43,8 @@ PACKAGES = {"numpy": "numpy", "scipy": "scipy", "mujoco": "mujoco", "fmpy": "fmp
 #: Optional distributions: missing is a note, not a problem.
 OPTIONAL = ("nidaqmx", "distributed")
 #: Keys of the ``pamsim doctor --json`` document.
-DOCTOR_KEYS = ("pamsim", "python", "platform", "packages", "resources", "compiler",
-               "fmu_builds", "nidaqmx", "rerun_analytics", "problems", "notes")
+DOCTOR_KEYS = ("pamsim", "python", "platform", "packages", "resources", "mujoco_plugin",
+               "compiler", "fmu_builds", "nidaqmx", "rerun_analytics", "problems", "notes")
 
 
 def _packages(problems: list[str], notes: list[str]) -> dict[str, str | None]:
@@ -70,6 +71,25 @@ def _resources(problems: list[str]) -> dict[str, str | None]:
         except ConfigError as exc:
             out[name] = None
             problems.append(str(exc))
+    return out
+
+
+def _mujoco_plugin(problems: list[str], notes: list[str], have_cc: bool) -> dict[str, Any]:
+    """The MuJoCo plugin library the plant would load, looked at, not built or loaded."""
+    try:
+        out = plugin_status()
+    except (PamsimError, ImportError, OSError) as exc:  # no mujoco: a problem said above
+        return {"path": None, "source": "missing", "mujoco_version": None, "abi": None,
+                "installed_mujoco": None, "ok": False, "error": " ".join(str(exc).split())}
+    if out["error"]:
+        problems.append(out["error"])
+    elif out["source"] == "missing" and have_cc:
+        notes.append(f"the MuJoCo plugin is built into {out['path']} on first use "
+                     f"(a few seconds)")
+    elif out["source"] == "missing":
+        problems.append(f"the MuJoCo plugin is not built ({out['path']}) and there is no C "
+                        f"compiler to build it: install pamsim from its wheel, which "
+                        f"carries it, or a C compiler")
     return out
 
 
@@ -171,13 +191,16 @@ def diagnose(build: bool = True) -> dict[str, Any]:
     problems: list[str] = []
     notes: list[str] = []
     packages = _packages(problems, notes)
+    resources = _resources(problems)
     compiler = _compiler(problems)
+    plugin = _mujoco_plugin(problems, notes, compiler["name"] is not None)
     builds = _fmu_builds(problems) if build and compiler["name"] and packages["fmpy"] else []
     origin = util.find_spec("pamsim").origin
     doc = {"pamsim": {"version": __version__, "location": str(Path(origin).parent)},
            "python": {"version": platform.python_version(), "executable": sys.executable},
            "platform": platform.platform(), "packages": packages,
-           "resources": _resources(problems), "compiler": compiler, "fmu_builds": builds,
+           "resources": resources, "mujoco_plugin": plugin, "compiler": compiler,
+           "fmu_builds": builds,
            "nidaqmx": _nidaqmx(packages["nidaqmx"] is not None, notes),
            "rerun_analytics": _rerun_analytics(notes), "problems": problems, "notes": notes}
     rerun_env = rerun_disabled()
@@ -185,6 +208,16 @@ def diagnose(build: bool = True) -> dict[str, Any]:
         problems.append(f"RERUN={rerun_env} in the environment turns rerun's logging off: "
                         f"--rerun and pamsim bench refuse to run; unset it")
     return {k: doc[k] for k in DOCTOR_KEYS}
+
+
+def _plugin_line(mp: dict[str, Any]) -> str:
+    if mp["source"] == "missing":
+        return f"MuJoCo plugin not built yet ({mp['path'] or 'no mujoco'})"
+    built = (f"built for MuJoCo {mp['mujoco_version']}, plugin ABI {mp['abi']}"
+             if mp["mujoco_version"] else "no version tag")
+    fits = "fits" if mp["ok"] else "DOES NOT FIT"
+    return (f"MuJoCo plugin {mp['path']} ({mp['source']}, {built}; {fits} the installed "
+            f"MuJoCo {mp['installed_mujoco']})")
 
 
 def text_report(doc: dict[str, Any]) -> str:
@@ -197,6 +230,7 @@ def text_report(doc: dict[str, Any]) -> str:
              f"Python {doc['python']['version']} ({doc['python']['executable']})",
              f"platform {doc['platform']}"]
     lines += [f"  {k:<12} {v or 'not installed'}" for k, v in pk.items()]
+    lines.append(_plugin_line(doc["mujoco_plugin"]))
     lines.append(f"C compiler   {cc['path'] or 'none found'}"
                  + (f" ({cc['version']})" if cc["version"] else ""))
     for b in doc["fmu_builds"]:
