@@ -90,7 +90,7 @@ CODE_FILES = {"controllers": ("*.py",),
                          "fmi/native.py", "fmi/description.py", "fmi/rig_description.py",
                          "fmi/slave.py", "fmi/plant.py", "units.py", "paper_data.py",
                          "plant/*.py", "studies/track.py"),
-              "pamsim.mjcf": ("*.xml",),
+              "pamsim.mjcf": ("*.xml", "plugin/*.c", "plugin/*.h"),  # the rig and its physics
               # the C the native loop and pamsim's FMUs run, and their variable tables
               "pamsim.fmu_sources": ("*.c", "*.h", "*.py")}
 
