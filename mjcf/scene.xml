@@ -1,11 +1,16 @@
 <mujoco model="pam_rig scene">
   <include file="rig.xml"/>
 
-  <statistic center="0 0 0.9" extent="0.9"/>
+  <!-- the viewer's default camera (mjv_defaultFreeCamera): it looks at center from
+       1.5 extent away, down at elevation, from azimuth. The rig lies flat 1 m above the
+       floor (rig.xml), the muscles towards -y, the link towards +y, and swings in the
+       horizontal plane: seen from beyond the link's end and above, the muscles are at the
+       top of the picture and the link hangs below the pulley, as in the paper's Figure 1 -->
+  <statistic center="0 0 1.0" extent="0.9"/>
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-    <global azimuth="90" elevation="-15"/>
+    <global azimuth="-90" elevation="-55"/>
   </visual>
 
   <asset>

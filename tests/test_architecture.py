@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("pamsim", "controllers")
 #: Third-party modules that may be imported inside a function, to keep them off the
 #: import path of ``import pamsim`` and ``pamsim --help``.
-HEAVY = {"mujoco", "fmpy", "rerun", "rerun_cli", "matplotlib", "distributed", "dask",
+HEAVY = {"mujoco", "glfw", "fmpy", "rerun", "rerun_cli", "matplotlib", "distributed", "dask",
          "nidaqmx", "scipy", "pyarrow"}
 #: The longest a function may be, in Python and in the C of fmu/ [lines].
 MAX_FUNCTION_LINES = 60

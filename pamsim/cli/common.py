@@ -47,11 +47,11 @@ def rerun_options(args: argparse.Namespace) -> RerunOptions:
                         spawn=bool(getattr(args, "rerun_spawn", False)))
 
 
-def need_display(what: str, instead: str) -> None:
-    """ConfigError if rerun's viewer cannot open a window here (Linux without a display)."""
+def need_display(what: str, instead: str, viewer: str = "rerun's viewer") -> None:
+    """ConfigError if ``viewer`` cannot open a window here (Linux without a display)."""
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        raise ConfigError(f"{what} opens rerun's viewer, and there is no display (DISPLAY "
+        raise ConfigError(f"{what} opens {viewer}, and there is no display (DISPLAY "
                           f"and WAYLAND_DISPLAY are unset): {instead}")
 
 

@@ -96,6 +96,9 @@ class Plant:
         return the true angle.
     params : PlantParams, optional
         Physical parameters; :class:`PlantParams` defaults if omitted.
+    xml : path, optional
+        The model file: ``mjcf/rig.xml`` by default, or a file that includes it (the
+        scene, ``mjcf/scene.xml``, for a viewer: the same physics on a floor).
 
     Examples
     --------
@@ -109,7 +112,8 @@ class Plant:
 
     def __init__(self, load_kg: float = 0.0, p0_mpa: float = P0_MPA, ts: float = PAPER_TS,
                  physics_dt: float | None = None, seed: int | None = None,
-                 sensor_noise: bool = True, params: PlantParams | None = None) -> None:
+                 sensor_noise: bool = True, params: PlantParams | None = None,
+                 xml=None) -> None:
         import mujoco  # heavy: kept off the import path of pamsim
 
         quiet_mujoco()  # its warnings end the run in one line, not on stdout and in a file
@@ -132,7 +136,7 @@ class Plant:
                             abs_tol=1e-12):
             raise ConfigError(f"transport_delay_s={p.transport_delay_s!r} s is not a whole "
                               f"number of physics steps of {self.physics_dt!r} s")
-        self.model = build_model(p, self.load_kg, self.physics_dt)
+        self.model = build_model(p, self.load_kg, self.physics_dt, xml=xml)
         self.data = mujoco.MjData(self.model)
         self._gravity_moment: float | None = None
         self._scratch = None

@@ -63,7 +63,7 @@ from ..protocols import as_controller
 from ..trajectories import DEFAULT_CYCLES, scenario
 
 __all__ = ["TrackSpec", "TrackResult", "track", "track_document", "design_model", "reused_plant",
-           "TRACK_KEYS", "LOADS_KG", "DEFAULT_WARMUP_CYCLES", "ENGINES"]
+           "TRACK_KEYS", "LOADS_KG", "DEFAULT_WARMUP_CYCLES", "ENGINES", "track_controller"]
 
 #: Loads of the two experiment sets [kg] (Section 4.1: no load and m = 2.5 kg).
 LOADS_KG = (0.0, paper_data.LOAD_KG)
@@ -239,7 +239,7 @@ def track(spec: TrackSpec | str, *, on_step=None, plants: dict | None = None,
     plant = reused_plant(spec, plants) if plants is not None else _make_plant(spec)
     traj = scenario(spec.scenario)
     try:
-        ctl = as_controller(_make_controller(spec, traj))
+        ctl = as_controller(track_controller(spec, traj))
     except BaseException:
         _close(plant)
         raise
@@ -266,7 +266,10 @@ def _close(plant) -> None:
         close()
 
 
-def _make_controller(spec: TrackSpec, traj):
+def track_controller(spec: TrackSpec, traj=None):
+    """The controller :func:`track` runs for ``spec``: its law designed on the plant's
+    :func:`design_model` (or ``spec.model``), for the scenario's period ``traj``."""
+    traj = scenario(spec.scenario) if traj is None else traj
     # the rig FMU is the MuJoCo plant: design on the same identification
     fmu_plant = spec.plant.startswith(FMU_PLANT_PREFIX)
     model = spec.model or design_model("mujoco" if fmu_plant else spec.plant, spec.params)
