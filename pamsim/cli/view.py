@@ -12,7 +12,7 @@ from ..isolation import DEFAULT_STEP_TIMEOUT_S
 from ..laws import LAW_NAMES
 from ..recording.files import plot_recording
 from ..recording.viewer import open_viewer, recording_files, screenshot, viewer_command
-from ..studies.live import view_live
+from ..studies.live import check_live, view_live
 from ..studies.track import TRACK_KEYS, TrackSpec
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS
 from .common import (
@@ -62,11 +62,11 @@ def _spec(args: argparse.Namespace, params) -> TrackSpec | None:
     args.controller = args.controller or LAW_NAMES[0]
     gains, fmu_map = controller_choice(args)
     spec = TrackSpec(scenario=args.scenario, controller=args.controller,
-                     load_kg=args.load or 0.0, cycles=args.cycles or DEFAULT_CYCLES,
+                     load_kg=args.load or 0.0,
+                     cycles=DEFAULT_CYCLES if args.cycles is None else args.cycles,
                      gains=gains, gains_name=args.gains, fmu_map=fmu_map,
                      params=params, step_timeout_s=DEFAULT_STEP_TIMEOUT_S)
-    spec.check()
-    return spec
+    return check_live(spec)
 
 
 def _opened(spec: TrackSpec | None):
@@ -79,6 +79,8 @@ def _opened(spec: TrackSpec | None):
 def _run_mujoco(args: argparse.Namespace) -> int:
     params = plant_params(args)
     spec = _spec(args, params)
+    if spec is None:
+        check_live(None, args.load or 0.0, params)
     need_display("pamsim view --mujoco", "run it on a desktop, or under Xvfb (docs/plant.md)",
                  viewer="MuJoCo's viewer")
     res = view_live(spec, load_kg=args.load or 0.0, params=params,

@@ -20,7 +20,9 @@ closed and its thread ended before :func:`view_live` returns or raises.
 from __future__ import annotations
 
 import contextlib
+import os
 import queue
+import re
 import threading
 import time
 import warnings
@@ -38,7 +40,7 @@ from ..trajectories import scenario
 from ..units import MPA
 from .track import TrackSpec, track_controller, track_document
 
-__all__ = ["view_live", "LiveResult", "FRAME_S", "OPEN_TIMEOUT_S", "MAX_LAG_S"]
+__all__ = ["view_live", "check_live", "LiveResult", "FRAME_S", "OPEN_TIMEOUT_S", "MAX_LAG_S"]
 
 #: How often the viewer is handed the state [s] (about 60 frames a second).
 FRAME_S = 1.0 / 60.0
@@ -109,6 +111,13 @@ class _Pacer:
         return time.perf_counter() - self.t0
 
 
+def _glfw_message(message) -> str:
+    """GLFW's error text without its code and bytes quoting (``(65544) b'X11: ...'``)."""
+    text = " ".join(str(message).split())
+    found = re.fullmatch(r"\(\d+\) b(['\"])(.*)\1", text)
+    return found.group(2) if found else text
+
+
 def _check_window() -> None:
     """ConfigError unless GLFW opens a window here (MuJoCo's viewer would end the process
     with its own error instead of raising)."""
@@ -121,8 +130,9 @@ def _check_window() -> None:
             glfw.window_hint(glfw.VISIBLE, glfw.FALSE)
             window = glfw.create_window(64, 64, "pamsim", None, None)
     if not window:
-        why = "; ".join(" ".join(str(w.message).split()) for w in said) or "no reason given"
-        raise ConfigError(f"MuJoCo's viewer cannot open a window on this display: {why}")
+        why = "; ".join(_glfw_message(w.message) for w in said) or "GLFW gave no reason"
+        raise ConfigError(f"MuJoCo's viewer cannot open a window here (DISPLAY="
+                          f"{os.environ.get('DISPLAY', '')!r}): {why}")
     glfw.destroy_window(window)
     glfw.default_window_hints()
 
@@ -188,6 +198,18 @@ def _closed_loop(spec: TrackSpec, ctl, plant: Plant, handle) -> LiveResult:
     return LiveResult(len(rec) * plant.ts, wall, False, track_document(spec, rec, wall), rec)
 
 
+def check_live(spec: TrackSpec | None = None, load_kg: float = 0.0,
+               params=None) -> TrackSpec | None:
+    """ConfigError naming what :func:`view_live` cannot run; the spec it runs (on the
+    MuJoCo plant, through the Python loop), or None."""
+    if spec is None:
+        check_load(load_kg, params)
+        return None
+    spec = replace(spec, plant="mujoco", engine="python")
+    spec.check()
+    return spec
+
+
 def view_live(spec: TrackSpec | None = None, *, load_kg: float = 0.0, params=None,
               seed: int | None = DEFAULT_SEED, on_open=None) -> LiveResult:
     """Open MuJoCo's viewer on the rig and run it live until the window is closed.
@@ -210,14 +232,11 @@ def view_live(spec: TrackSpec | None = None, *, load_kg: float = 0.0, params=Non
     LiveResult
         Time run, wall time, and the run's document and record with a scenario.
     """
+    spec = check_live(spec, load_kg, params)
     ctl = None
     if spec is not None:
-        spec = replace(spec, plant="mujoco", engine="python")
-        spec.check()
         load_kg, params, seed = spec.load_kg, spec.params, spec.seed
         ctl = as_controller(track_controller(spec))
-    else:
-        check_load(load_kg, params)
     try:
         plant = Plant(load_kg, params=params, seed=seed, xml=scene_xml(),
                       sensor_noise=spec.sensor_noise if spec is not None else True)
