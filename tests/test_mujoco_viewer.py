@@ -195,3 +195,33 @@ def test_the_live_rig_refuses_bad_input_in_one_line(tmp_path):
         (["view", "--mujoco"], 2, ["cannot open a window here", "X11"],
          {"DISPLAY": ":1999", "WAYLAND_DISPLAY": ""}),
     ], tmp_path)
+
+
+class _FakeViewer:
+    """What the live loops use of the viewer's handle; "closed" after ``open_s``."""
+
+    def __init__(self, open_s: float) -> None:
+        self.until, self.syncs = time.perf_counter() + open_s, 0
+
+    def is_running(self) -> bool:
+        return time.perf_counter() < self.until
+
+    def sync(self) -> None:
+        self.syncs += 1
+
+
+def test_the_sliders_set_the_pressures_in_real_time():
+    from pamsim.plant import Plant, scene_xml
+    from pamsim.studies.live import _sliders
+    from pamsim.units import MPA
+
+    plant = Plant(xml=scene_xml(), sensor_noise=False)
+    plant.data.ctrl[:] = (0.0, 0.9 * MPA)  # what the Control panel's sliders write
+    viewer = _FakeViewer(0.6)
+    res = _sliders(plant, viewer)
+    state = plant.state
+    assert (state["p_a_cmd_mpa"], state["p_p_cmd_mpa"]) == (0.0, pytest.approx(0.9))
+    assert state["p_p_mpa"] > 0.5 and state["theta_deg"] > 3.0  # the posterior pulls
+    assert res.closed and res.document is None
+    assert 0.55 <= res.sim_s <= res.wall_s + 0.02 and res.wall_s < 1.0  # in real time
+    assert viewer.syncs >= 20  # the viewer got the state at about 60 frames a second

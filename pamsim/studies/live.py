@@ -158,6 +158,9 @@ def _viewer(model, data, timeout_s: float = OPEN_TIMEOUT_S):
     except queue.Empty:
         raise ConfigError(f"MuJoCo's viewer did not open within {timeout_s:g} s") from None
     finally:
+        if handle is None:  # stopped while it opened: the window is closed all the same
+            with contextlib.suppress(queue.Empty):
+                handle = box.get(timeout=timeout_s)
         if handle is not None:
             handle.close()
         for thread in set(threading.enumerate()) - before:
