@@ -79,14 +79,24 @@ def display(tmp_path):
         proc.wait(10)
 
 
+class CaptureFailed(Exception):
+    """xwd or convert could not take the screenshot (said with their stderr)."""
+
+
+def _run(cmd, data=None) -> bytes:
+    proc = subprocess.run(cmd, input=data, capture_output=True, timeout=60)
+    if proc.returncode != 0:
+        raise CaptureFailed(f"{' '.join(cmd)}: exit {proc.returncode}: "
+                            f"{proc.stderr.decode(errors='replace').strip()}")
+    return proc.stdout
+
+
 def _screenshot(display: str, png: Path | None = None) -> np.ndarray:
     """The whole screen as an (height, width, 3) array of 0-255 (and in ``png``)."""
-    xwd = subprocess.run(["xwd", "-root", "-silent", "-display", display],
-                         capture_output=True, check=True, timeout=60).stdout
-    ppm = subprocess.run(["convert", "xwd:-", "ppm:-"], input=xwd, capture_output=True,
-                         check=True, timeout=60).stdout
+    xwd = _run(["xwd", "-root", "-silent", "-display", display])
+    ppm = _run(["convert", "xwd:-", "ppm:-"], xwd)
     if png is not None:
-        subprocess.run(["convert", "xwd:-", str(png)], input=xwd, check=True, timeout=60)
+        _run(["convert", "xwd:-", str(png)], xwd)
     gap = rb"(?:\s|#[^\n]*\n)+"  # white space and comments (convert writes one)
     head = re.match(rb"P6" + gap + rb"(\d+)" + gap + rb"(\d+)" + gap + rb"(\d+)\s", ppm)
     assert head and head.group(3) == b"255", ppm[:40]
@@ -117,13 +127,20 @@ def _start(args, display: str, tmp_path: Path) -> tuple[subprocess.Popen, Path, 
 
 def _rig_seen(display: str, png: Path, proc: subprocess.Popen):
     """A sign for wait_for: ``[the screen]`` once it shows the muscles (saved in ``png``);
-    the viewer must run until then."""
+    the viewer must run until then. A capture that fails while it runs is tried again
+    (the last failure is said if the rig never shows)."""
+    failed: list[str] = []
+
     def sign():
-        assert proc.poll() is None, f"pamsim view ended early ({proc.returncode})"
-        img = _screenshot(display)
-        if _muscle_pixels(img) >= MIN_MUSCLE_PIXELS:
-            _screenshot(display, png)
-            return [img]
+        assert proc.poll() is None, (f"pamsim view ended ({proc.returncode}) before the "
+                                     f"rig was seen; last capture failure: {failed[-1:]}")
+        try:
+            img = _screenshot(display)
+            if _muscle_pixels(img) >= MIN_MUSCLE_PIXELS:
+                _screenshot(display, png)
+                return [img]
+        except CaptureFailed as exc:
+            failed.append(str(exc))
         return None
     return sign
 
