@@ -15,7 +15,27 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 __all__ = ["pamsim", "check_all", "check_batch", "check_here", "run_here", "wait_for",
-           "no_traceback", "children"]
+           "no_traceback", "children", "cache_with_plugin"]
+
+
+def cache_with_plugin(cache: Path) -> Path:
+    """``cache`` as a fresh pamsim cache folder that already holds the MuJoCo plugin
+    library this process uses (a test about what a fresh cache says of the native loop
+    is not about the plugin's own first build); the folder."""
+    import shutil
+
+    from pamsim.plant.plugin import plugin_library
+    from pamsim.resources import cache_dir
+
+    lib = plugin_library()
+    cache.mkdir(parents=True, exist_ok=True)
+    try:
+        rel = lib.relative_to(cache_dir())
+    except ValueError:  # the library a wheel carries: nothing is built
+        return cache
+    (cache / rel).parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(lib, cache / rel)
+    return cache
 
 
 def pamsim(args, cwd, env=None, timeout=60, **kwargs):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_helpers import check_batch, no_traceback, pamsim
+from cli_helpers import cache_with_plugin, check_batch, no_traceback, pamsim
 from conftest import have_cc
 
 from pamsim.checks import MAX_TIMEOUT_S
@@ -126,7 +126,8 @@ def test_the_environment_never_makes_a_pamsim_bug(tmp_path):
         (folder / "law.py").write_text(LAW)
     warned, backend, ascii_, undecodable = _two(
         (["track", "--scenario", "sine-0.5hz", "--cycles", "1"], tmp_path,
-         {"PYTHONWARNINGS": "error", "PAMSIM_CACHE_DIR": str(tmp_path / "cache")}),
+         {"PYTHONWARNINGS": "error",
+          "PAMSIM_CACHE_DIR": str(cache_with_plugin(tmp_path / "cache"))}),
         (["track", *FAST, "--plot", "run.png"], tmp_path, {"MPLBACKEND": "nonsense"}),
         (["track", *FAST, "--controller", "python:é/law.py:Law", "--csv", "é/run.csv"],
          tmp_path, {"PYTHONIOENCODING": "ascii"}),

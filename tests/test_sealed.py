@@ -17,7 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from cli_helpers import no_traceback, pamsim, wait_for
+from cli_helpers import cache_with_plugin, no_traceback, pamsim, wait_for
 from pilaw_helpers import stage_pilaw, zip_tree
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -176,7 +176,7 @@ def pilaws(tmp_path_factory):
 def test_faults_of_foreign_fmus_and_of_the_native_cache_are_named(tmp_path, pilaws):
     from pamsim.fmi.native import native_path
 
-    cache = tmp_path / "cache"
+    cache = cache_with_plugin(tmp_path / "cache")
     env = {"PAMSIM_CACHE_DIR": str(cache)}
     os.environ["PAMSIM_CACHE_DIR"] = str(cache)
     try:
