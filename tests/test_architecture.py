@@ -16,7 +16,7 @@ PACKAGES = ("pamsim", "controllers")
 #: Third-party modules that may be imported inside a function, to keep them off the
 #: import path of ``import pamsim`` and ``pamsim --help``.
 HEAVY = {"mujoco", "fmpy", "rerun", "rerun_cli", "matplotlib", "distributed", "dask",
-         "nidaqmx", "scipy", "pyarrow"}
+         "nidaqmx", "scipy", "pyarrow", "gymnasium"}
 #: The longest a function may be, in Python and in the C of fmu/ [lines].
 MAX_FUNCTION_LINES = 60
 MAX_MODULE_LINES = 500
@@ -120,7 +120,7 @@ LAYERS = (
     ("pamsim.cli",),
     ("pamsim", "pamsim.__main__"),
     ("pamsim.calibration",),
-    ("pamsim.studies", "pamsim.sweeps", "pamsim.rig", "pamsim.recording",
+    ("pamsim.studies", "pamsim.sweeps", "pamsim.rig", "pamsim.recording", "pamsim.gym",
      "pamsim.fmi.system", "pamsim.fmi.system_build", "pamsim.fmi.container",
      "pamsim.fmi.exchange"),
     ("pamsim.laws", "pamsim.isolation"),
