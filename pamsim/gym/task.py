@@ -27,8 +27,8 @@ from ..sweeps.points import draw_table2_model
 from ..trajectories import DEFAULT_CYCLES, scenario
 
 __all__ = ["Task", "make_task", "observation", "reward", "episode_params",
-           "randomized_params", "check_action", "ActionError", "WINDOW", "CHATTER_WEIGHT", "START_OPTIONS",
-           "RANDOMIZATION_MODE", "METRIC_KEYS", "PHYSICS_DT_S"]
+           "randomized_params", "check_action", "ActionError", "WINDOW", "CHATTER_WEIGHT",
+           "START_OPTIONS", "RANDOMIZATION_MODE", "METRIC_KEYS", "PHYSICS_DT_S"]
 
 #: Samples of the reference preview and of the past commands in an observation: 32
 #: periods (160 ms) cover the plant's dead time (22 periods) and three of Table 2's

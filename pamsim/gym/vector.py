@@ -144,7 +144,7 @@ class PAMJointVectorEnv(VectorEnv):
         if bad.size:
             self._ended[bad] = True
             i = int(bad[0])
-            check_action(u[i], int(self._k[i]), task.ts, f"sub-environment {i}: ")
+            check_action(float(u[i]), int(self._k[i]), task.ts, f"sub-environment {i}: ")
         u = np.clip(u, -task.u_max_mpa, task.u_max_mpa)
         k = self._k
         du = np.where(k > 0, u - self._cmds[:, 0], 0.0)
