@@ -84,8 +84,8 @@ def _ranks(x: np.ndarray) -> np.ndarray:
 
 
 def train(generations: int = 40, population: int = 64, sigma: float = 0.05,
-          lr: float = 0.03, scenario: str = "sine-0.5hz", cycles: int = 2, seed: int = 0,
-          log=None) -> tuple[np.ndarray, list[dict]]:
+          lr: float = 0.05, scenario: str = "sine-0.5hz", cycles: int = 2, seed: int = 0,
+          log=None, chatter_weight: float | None = None) -> tuple[np.ndarray, list[dict]]:
     """Evolution strategies from the zero policy (dP = 0: both muscles at P0).
 
     Returns the trained weights and one entry per generation: the mean reward per
@@ -98,8 +98,9 @@ def train(generations: int = 40, population: int = 64, sigma: float = 0.05,
 
     rng = np.random.default_rng(seed)
     half = population // 2
+    extra = {} if chatter_weight is None else {"chatter_weight": chatter_weight}
     env = gymnasium.make_vec("pamsim/PAMJoint-v0", num_envs=2 * half + 1, scenario=scenario,
-                             cycles=cycles)
+                             cycles=cycles, **extra)
     w = np.zeros(N_FEATURES)
     m, v = np.zeros_like(w), np.zeros_like(w)
     curve = []
@@ -179,7 +180,7 @@ class Trained:
         self._ref.append(ref_ahead_deg)
         window = np.array(self._ref[-(WINDOW + 1):])
         obs = observation(y_deg, self._cmds, window)
-        u = float(act(self.weights, obs))
+        u = float(np.float32(act(self.weights, obs)))  # the action as the env takes it
         self._cmds[1:] = self._cmds[:-1]
         self._cmds[0] = u
         return u

@@ -232,3 +232,45 @@ def test_the_vectorised_env_gives_the_same_rigs_on_two_threads():
         u = np.full((4, 1), 0.02 * t, dtype=np.float32)
         a, b = one.step(u)[0], two.step(u)[0]
     assert np.array_equal(a, b) and np.ptp(a[:, 0]) > 0  # the noise differs per rig
+
+
+def _baseline():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("gym_es", ROOT / "examples" / "gym_es.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_es_baseline_improves_over_its_untrained_start():
+    es = _baseline()
+    w, curve = es.train(generations=6, population=8, **SHORT, seed=1)
+    env = PAMJointVectorEnv(1, **SHORT)
+    zero, _ = es.episode_returns(env, np.zeros((1, w.size)), 50)
+    trained, final = es.episode_returns(env, w[None, :], 50)
+    assert curve[0]["reward_per_step"] == pytest.approx(zero[0], rel=0.05)  # dP = 0
+    assert trained[0] > 0.8 * zero[0] and curve[-1]["reward_per_step"] > curve[0][
+        "reward_per_step"]
+    assert final["rmste_deg"][0] < curve[0]["rmste_deg"]
+
+
+def test_a_trained_policy_runs_through_the_python_controller_path(tmp_path):
+    from controllers import PAPER_MODEL
+    from pamsim import TrackSpec, track
+
+    es = _baseline()
+    rng = np.random.default_rng(4)
+    w = 0.2 * rng.standard_normal(es.N_FEATURES)
+    w[0] = 2.0  # some feedback on the error: a policy that tracks, roughly
+    path = tmp_path / "policy.npz"
+    np.savez(path, weights=w, scenario=SHORT["scenario"])
+    env = PAMJointVectorEnv(1, **SHORT)
+    noise_seed = int(env.reset(seed=9)[1]["noise_seed"][0])
+    _, final = es.episode_returns(env, w[None, :], 9)
+    res = track(TrackSpec(SHORT["scenario"], f"python:{ROOT / 'examples' / 'gym_es.py'}:Trained",
+                          cycles=1, gains={"policy": str(path)}, model=PAPER_MODEL,
+                          seed=noise_seed))
+    # the same observations, so the same commands and the report's figures to the bit
+    for key in ("rmste_deg", "mte_deg", "chatter_mpa_s"):
+        assert res.document[key] == final[key][0], key

@@ -10,7 +10,10 @@ Figures (medians over repeats):
   actuator model): the second number is how close the loop is to the engine's limit;
 - the same for the native closed loop (benchmarks/bench_native.py: C controller and C
   rig around ``mj_step``, one call per run), against one ``mj_step(m, d, nstep)`` call;
-- the wall time of ``pamsim reproduce`` with 1 and with 2 worker processes.
+- the wall time of ``pamsim reproduce`` with 1 and with 2 worker processes;
+- the Gymnasium environment (the ``gym`` extra; benchmarks/bench_gym.py): 64 rigs
+  stepped in C against a ``SyncVectorEnv`` of 64 single environments, and its cost per
+  rig against bare ``mj_step`` (None without Gymnasium).
 
 ``--write docs/performance.md`` regenerates that document. This is a benchmark,
 not a test: it does not run in CI.
@@ -43,17 +46,20 @@ __all__ = ["controller_step_us", "closed_loop", "run",
 #: physics is MuJoCo's, plugins included: what is left is the DAQ's model and the
 #: checks), the Python closed loop within 2x, reproduce in 15 s on 2 cores and within
 #: 1.5x of its floor (its simulated time at the native loop's speed over its workers),
-#: and a recording costing less than a fifth of the run it records.
+#: a recording costing less than a fifth of the run it records, and the vectorised
+#: Gymnasium environment 20x the steps per second of 64 single ones, at most 1.5x the
+#: bare ``mj_step`` per rig.
 TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us": 15.0,
            "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 2.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
            "native_loop_vs_mujoco": 1.2, "plant_step_vs_mujoco": 1.3,
-           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
+           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3, "gym_vector_speedup": 20.0,
+           "gym_vector_vs_mujoco": 1.5}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
              "closed_loop_vs_mujoco", "plant_step_vs_mujoco", "native_loop_rtf",
              "native_loop_vs_mujoco", "reproduce_wall_s", "reproduce_vs_floor",
-             "sweep_vs_floor")
+             "sweep_vs_floor", "gym_vector_speedup", "gym_vector_vs_mujoco")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -122,6 +128,14 @@ def _benchmark(name: str, **kwargs) -> dict[str, Any]:
     return importlib.import_module(f"pamsim.benchmarks.{name}").measure(**kwargs)
 
 
+def gym_figures() -> dict[str, Any] | None:
+    """benchmarks/bench_gym.py's figures, or None without the ``gym`` extra."""
+    try:
+        return _benchmark("bench_gym")
+    except ImportError:  # Gymnasium is an optional extra
+        return None
+
+
 def machine() -> dict[str, Any]:
     cpu = platform.processor() or ""
     try:
@@ -150,6 +164,7 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
     plant = _benchmark("bench_plant")
     floors = _benchmark("bench_floor", native_rtf=native["native_loop_rtf"],
                         reproduce_too=not skip_reproduce)
+    gym = gym_figures()
     rep, vs_floor = {}, floors.get("reproduce")
     if vs_floor is not None:
         one = importlib.import_module("pamsim.benchmarks.bench_floor").reproduce_run(1)
@@ -163,10 +178,12 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
            "native_loop_vs_mujoco": native["native_loop_vs_mujoco"],
            "reproduce_wall_s": rep,
            "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"],
-           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"]}
+           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"],
+           "gym_vector_speedup": gym and gym["gym_vector_speedup"],
+           "gym_vector_vs_mujoco": gym and gym["gym_vector_vs_mujoco"]}
     return {**doc, "details": {"closed_loop": loop, "native_loop": native,
                                "reproduce": vs_floor, "sweep": floors["sweep"],
-                               "recording": recording, "plant": plant,
+                               "recording": recording, "plant": plant, "gym": gym,
                                **{k: v for k, v in fmu.items() if k not in doc}},
             "machine": machine()}
 
@@ -222,7 +239,20 @@ def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     rows.append(("pamsim sweep, 200-point Monte Carlo / its floor",
                  f"{res['sweep_vs_floor']:.2f}", f"<= {T['sweep_vs_floor']:g}",
                  _verdict(res["sweep_vs_floor"], T["sweep_vs_floor"])))
-    return rows
+    return rows + _gym_rows(res)
+
+
+def _gym_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """The Gymnasium environment's rows (none without the ``gym`` extra)."""
+    if res.get("gym_vector_speedup") is None:
+        return []
+    T = TARGETS
+    return [("Gym env, 64 rigs in C / SyncVectorEnv of 64, steps per second",
+             f"{res['gym_vector_speedup']:.1f}x", f">= {T['gym_vector_speedup']:g}x",
+             _verdict(res["gym_vector_speedup"], T["gym_vector_speedup"], True)),
+            ("Gym env, vectorised, per rig / bare mj_step", f"{res['gym_vector_vs_mujoco']:.2f}",
+             f"<= {T['gym_vector_vs_mujoco']:g}",
+             _verdict(res["gym_vector_vs_mujoco"], T["gym_vector_vs_mujoco"]))]
 
 
 def _floors_text(res: dict[str, Any]) -> list[str]:
