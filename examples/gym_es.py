@@ -12,7 +12,8 @@ then score it like every law, through the ``python:`` controller path::
 
 The policy reads a few features of the observation (the error now, the angle, the
 reference at seven points of the preview and the mean of the last commands in four
-blocks), forms one weighted sum and clips it to the valves' range: 17 numbers. Each
+blocks, a constant), forms one weighted sum and clips it to the valves' range: 14
+weights. Each
 generation draws ``population / 2`` antithetic pairs of perturbations, runs each
 perturbed policy for one episode in its own sub-environment (one ``step`` call steps
 them all in C), ranks the returns and moves the weights along the rank-weighted
@@ -83,7 +84,7 @@ def _ranks(x: np.ndarray) -> np.ndarray:
     return r / (x.size - 1) - 0.5
 
 
-def train(generations: int = 40, population: int = 64, sigma: float = 0.05,
+def train(generations: int = 80, population: int = 32, sigma: float = 0.05,
           lr: float = 0.05, scenario: str = "sine-0.5hz", cycles: int = 2, seed: int = 0,
           log=None, chatter_weight: float | None = None) -> tuple[np.ndarray, list[dict]]:
     """Evolution strategies from the zero policy (dP = 0: both muscles at P0).
@@ -209,8 +210,8 @@ def _plot(curve: list[dict], path: str, target: float | None) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--generations", type=int, default=40)
-    ap.add_argument("--population", type=int, default=64)
+    ap.add_argument("--generations", type=int, default=80)
+    ap.add_argument("--population", type=int, default=32)
     ap.add_argument("--cycles", type=int, default=2, help="reference cycles per training "
                     "episode")
     ap.add_argument("--scenario", default="sine-0.5hz")

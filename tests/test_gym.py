@@ -274,3 +274,16 @@ def test_a_trained_policy_runs_through_the_python_controller_path(tmp_path):
     # the same observations, so the same commands and the report's figures to the bit
     for key in ("rmste_deg", "mte_deg", "chatter_mpa_s"):
         assert res.document[key] == final[key][0], key
+
+
+@pytest.mark.parametrize("name", pg.__all__)
+def test_the_public_names_are_documented_like_numpydoc(name):
+    import inspect
+
+    from test_public_api import _constant_documented, problems
+
+    obj = getattr(pg, name)
+    if inspect.isfunction(obj) or inspect.isclass(obj):
+        assert problems(obj) == []
+    else:
+        assert _constant_documented(pg, name), f"{name}: no #: comment where defined"

@@ -24,8 +24,19 @@ __all__ = ["PAMJointEnv", "make_spaces"]
 
 
 def make_spaces(task) -> tuple[spaces.Box, spaces.Box]:
-    """The observation and action spaces of ``task``: angles within what the DAQ can
-    read [deg], commands within the valves' range [MPa]."""
+    """The observation and action spaces of a task.
+
+    Parameters
+    ----------
+    task : Task
+        The task (its plant's ADC and valve range set the bounds).
+
+    Returns
+    -------
+    tuple of gymnasium.spaces.Box
+        The observation space (angles within what the DAQ can read [deg], commands
+        within the valves' range [MPa]) and the action space (dP [MPa]).
+    """
     p = task.params
     lsb = 2.0 * p.adc_range_v / 2 ** p.adc_bits
     v_per_deg, v_mid = p.pot_excitation_v / p.pot_travel_deg, 0.5 * p.pot_excitation_v

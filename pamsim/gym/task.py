@@ -37,8 +37,9 @@ __all__ = ["Task", "make_task", "observation", "reward", "episode_params",
 WINDOW = 32
 #: Weight of the chattering penalty [deg^2 per MPa/s]: each step costs
 #: ``CHATTER_WEIGHT * |u_k - u_{k-1}| / ts``, so an episode's penalty is this weight
-#: times the report's chattering figure (:func:`pamsim.metrics.chatter`) per step.
-CHATTER_WEIGHT = 0.01
+#: times the report's chattering figure (:func:`pamsim.metrics.chatter`) per step
+#: (DFISMC's 1.6 MPa/s on sine-0.5hz then costs as much as 0.4 deg of RMS error).
+CHATTER_WEIGHT = 0.1
 #: How an episode may start: from rest (both muscles at P0 for all past time, the
 #: joint at 0 deg), as the paper's runs and ``pamsim track`` start.
 START_OPTIONS = ("rest",)

@@ -125,6 +125,7 @@ class PAMJointVectorEnv(VectorEnv):
         infos: dict = {}
         for i in np.flatnonzero(mask):
             infos = self._add_info(infos, self._reset_one(int(i), seeds[i]), int(i))
+        self._autoreset[mask] = False  # reset now: the next step steps them
         return self._observe(), infos
 
     def step(self, actions):
