@@ -187,25 +187,37 @@ class Trained:
         return u
 
 
-def _plot(curve: list[dict], path: str, target: float | None) -> None:
-    import matplotlib
+def dfismc_rmste(scenario: str, cycles: int) -> float:
+    """The memoryless DFISMC's RMSTE (``variant="delay"``, Table 3's gains) over
+    ``cycles`` from rest on the documented plant, as ``pamsim track`` scores it [deg]."""
+    from pamsim import TrackSpec, track
+    from pamsim.laws import gains
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    spec = TrackSpec(scenario, "dfismc", cycles=cycles,
+                     gains={**gains("dfismc"), "variant": "delay"})
+    return float(track(spec).document["rmste_deg"])
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+
+def _plot(curve: list[dict], ten: dict, path: str, scenario: str, cycles: int) -> None:
+    from pamsim import plotting
+
+    fig, axes = plotting.subplots(figsize=(6.4, 3.6))
+    ax = axes[0, 0]
     ax.plot([c["episodes"] for c in curve], [c["rmste_deg"] for c in curve], "o-", ms=3,
-            label="ES policy (training episodes)")
-    if target is not None:
-        ax.axhline(target, color="k", ls="--", lw=1, label="DFISMC, delay variant, 10 cycles")
-    ax.set_xlabel("episodes run")
-    ax.set_ylabel("RMSTE [deg]")
-    ax.set_yscale("log")
+            color="C0", label=f"ES policy, its training episode ({cycles} cycles)")
+    ax.axhline(dfismc_rmste(scenario, cycles), color="C0", ls="--", lw=1,
+               label=f"DFISMC (delay variant), {cycles} cycles")
+    ax.plot([curve[-1]["episodes"]], [ten["rmste_deg"]], "*", ms=11, color="C3",
+            label="ES policy trained, 10 cycles")
+    ax.axhline(dfismc_rmste(scenario, 10), color="C3", ls="--", lw=1,
+               label="DFISMC (delay variant), 10 cycles")
+    ax.set_xlabel("training episodes run")
+    ax.set_ylabel(f"RMSTE on {scenario} [deg]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    plotting.plain_log_axis(ax, "y")
+    ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    plotting.save(fig, path)
 
 
 def main(argv=None) -> int:
@@ -217,8 +229,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="sine-0.5hz")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="policy.npz")
-    ap.add_argument("--plot", default=None, help="the learning curve as a PNG")
-    ap.add_argument("--target", type=float, default=None, help="an RMSTE to draw [deg]")
+    ap.add_argument("--plot", default=None, help="the learning curve as a PNG, beside the "
+                    "memoryless DFISMC's RMSTE")
     args = ap.parse_args(argv)
 
     def log(c):
@@ -231,7 +243,7 @@ def main(argv=None) -> int:
     result = {"ten_cycles": evaluate(w, args.scenario), "curve": curve,
               "budget_episodes": curve[-1]["episodes"], "cycles_per_episode": args.cycles}
     if args.plot:
-        _plot(curve, args.plot, args.target)
+        _plot(curve, result["ten_cycles"], args.plot, args.scenario, args.cycles)
     print(json.dumps(result))
     return 0 if math.isfinite(result["ten_cycles"]["rmste_deg"]) else 1
 

@@ -212,6 +212,9 @@ def test_the_vectorised_env_equals_single_envs_across_an_autoreset(randomize):
     assert np.array_equal(ov, os_) and iv.keys() == is_.keys()
     assert all(np.array_equal(iv[k], is_[k]) for k in iv)
     assert _compare(vec, sync, 215, n, np.random.default_rng(0)) == 1  # 200 periods, reset
+    assert _compare(vec, sync, 186, n, np.random.default_rng(1)) == 1  # the second ends
+    assert np.array_equal(vec.reset(seed=6)[0], sync.reset(seed=6)[0])  # a reset after it
+    assert _compare(vec, sync, 20, n, np.random.default_rng(2)) == 0  # steps, not resets
 
 
 def test_the_vectorised_env_names_the_sub_env_of_a_nan_action():
