@@ -290,3 +290,36 @@ def test_the_public_names_are_documented_like_numpydoc(name):
         assert problems(obj) == []
     else:
         assert _constant_documented(pg, name), f"{name}: no #: comment where defined"
+
+
+def test_the_bench_measures_both_ratios_and_judges_them():
+    from pamsim.benchmarks import bench_gym
+
+    from pamsim.studies import bench
+
+    keys = {"gym_vector_speedup", "gym_vector_vs_mujoco"}
+    assert keys <= set(bench.JSON_KEYS) and keys <= set(bench.TARGETS)
+    r = bench_gym.measure(num_envs=4, steps=5, repeat=1)
+    assert r["gym_vector_speedup"] > 0 and r["gym_vector_vs_mujoco"] > 0
+    assert r["gym_vector_speedup"] == pytest.approx(
+        r["sync_step_us_per_env"] / r["vector_step_us_per_rig"])
+    rows = bench._gym_rows({"gym_vector_speedup": 2.7, "gym_vector_vs_mujoco": 1.2})
+    assert [row[3] for row in rows] == ["missed", "met"]
+    assert bench._gym_rows({"gym_vector_speedup": None}) == []
+
+
+def test_without_the_c_stepper_a_python_loop_steps_the_same_rigs(monkeypatch):
+    import pamsim.gym.stepper as stepper
+
+    c_env = PAMJointVectorEnv(3, **SHORT)
+    a = c_env.reset(seed=4)[0]
+    monkeypatch.setattr(stepper, "stepper", lambda: None)
+    py_env = PAMJointVectorEnv(3, **SHORT)
+    b = py_env.reset(seed=4)[0]
+    for t in range(25):
+        u = np.full((3, 1), 0.3 * np.sin(0.2 * t), dtype=np.float32)
+        monkeypatch.undo()
+        a = c_env.step(u)[0]
+        monkeypatch.setattr(stepper, "stepper", lambda: None)
+        b = py_env.step(u)[0]
+    assert np.array_equal(a, b)
