@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import ConfigError
 from ..plant.mjcf_model import build_model
-from ..plant.mujoco_plant import _NOISE_BLOCK, Plant, _rest
+from ..plant.mujoco_plant import NOISE_BLOCK, Plant, rest_at
 from ..plant.params import PlantParams
 from ..trajectories import DEFAULT_CYCLES
 from ..units import DEG, MPA
@@ -95,8 +95,8 @@ class PAMJointVectorEnv(VectorEnv):
         self._ptr = (np.zeros(n, dtype=np.uintp), np.zeros(n, dtype=np.uintp))
         self._rngs: list = [None] * n
         self._noise_rngs: list = [None] * n
-        self._noise = np.zeros((n, _NOISE_BLOCK))
-        self._noise_i = np.full(n, _NOISE_BLOCK)
+        self._noise = np.zeros((n, NOISE_BLOCK))
+        self._noise_i = np.full(n, NOISE_BLOCK)
         self._y = np.zeros(n)
         self._k = np.zeros(n, dtype=np.int64)
         self._cmds = np.zeros((n, WINDOW))
@@ -186,8 +186,8 @@ class PAMJointVectorEnv(VectorEnv):
     def _measure(self, idx: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """The potentiometer through the ADC for the sub-environments ``idx``, drawing
         their noise as :meth:`pamsim.plant.Plant.measure` does [deg]."""
-        for i in idx[self._noise_i[idx] == _NOISE_BLOCK]:
-            self._noise[i] = self._noise_rngs[i].standard_normal(_NOISE_BLOCK) * \
+        for i in idx[self._noise_i[idx] == NOISE_BLOCK]:
+            self._noise[i] = self._noise_rngs[i].standard_normal(NOISE_BLOCK) * \
                 self._params[i].adc_noise_v
             self._noise_i[i] = 0
         noise = self._noise[idx, self._noise_i[idx]]
@@ -210,9 +210,9 @@ class PAMJointVectorEnv(VectorEnv):
             self._models[i], self._datas[i] = model, mujoco.MjData(model)
             self._params[i] = params
             self._ptr[0][i], self._ptr[1][i] = model._address, self._datas[i]._address
-        _rest(mujoco, self._models[i], self._datas[i], 0.0, task.p0_mpa * MPA)
+        rest_at(mujoco, self._models[i], self._datas[i], 0.0, task.p0_mpa * MPA)
         self._noise_rngs[i] = np.random.default_rng(noise_seed)
-        self._noise_i[i] = _NOISE_BLOCK
+        self._noise_i[i] = NOISE_BLOCK
         idx = np.array([i])
         self._y[i] = self._measure(idx, np.array([self._datas[i].qpos[0] / DEG]))[0]
         self._k[i] = 0

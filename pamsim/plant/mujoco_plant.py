@@ -27,7 +27,7 @@ from ..units import DEG, MPA
 from .mjcf_model import build_model
 from .params import PlantParams
 
-__all__ = ["Plant", "STATE_KEYS", "PHYSICS_SUBSTEPS"]
+__all__ = ["Plant", "STATE_KEYS", "PHYSICS_SUBSTEPS", "NOISE_BLOCK", "rest_at"]
 
 
 #: Physics steps per control period by default: 1 ms with the paper's Ts = 5 ms.
@@ -41,7 +41,7 @@ STATE_KEYS = ("theta_deg", "omega_deg_s", "p_a_cmd_mpa", "p_p_cmd_mpa", "p_a_mpa
 _BIG = 1.0e308
 
 #: Potentiometer noise samples drawn at a time (speed; the sequence is the same).
-_NOISE_BLOCK = 4096
+NOISE_BLOCK = 4096
 
 
 def _check_pressure(name: str, p_mpa: float, p_max_mpa: float) -> float:
@@ -160,12 +160,12 @@ class Plant:
         if not lo <= theta0 <= hi:
             raise ConfigError(f"theta0 must be within the joint range [{lo:g}, {hi:g}] deg, "
                               f"got {theta0_deg!r}")
-        _rest(self._mj, self.model, self.data, theta0 * DEG, self.p0_mpa * MPA)
+        rest_at(self._mj, self.model, self.data, theta0 * DEG, self.p0_mpa * MPA)
         self._warning = self.data.warning.number  # a view: MuJoCo's warning counters
         self._cmd = (self.p0_mpa, self.p0_mpa)
         self._k = 0
         self._rng = np.random.default_rng(self.seed)
-        self._noise_i = _NOISE_BLOCK  # noise is drawn in blocks, reproducibly per seed
+        self._noise_i = NOISE_BLOCK  # noise is drawn in blocks, reproducibly per seed
         return self.measure()
 
     def step(self, delta_p_mpa: float, tau_ext: float = 0.0) -> float:
@@ -211,8 +211,8 @@ class Plant:
         if not self.sensor_noise:
             return theta
         i = self._noise_i
-        if i == _NOISE_BLOCK:
-            self._noise = (self._rng.standard_normal(_NOISE_BLOCK) * self.params.adc_noise_v
+        if i == NOISE_BLOCK:
+            self._noise = (self._rng.standard_normal(NOISE_BLOCK) * self.params.adc_noise_v
                            ).tolist()
             i = 0
         self._noise_i = i + 1
@@ -228,10 +228,10 @@ class Plant:
         """The next ``n`` noise samples [V], as ``n`` :meth:`measure` calls would draw them."""
         out: list[float] = []
         while len(out) < n:
-            if self._noise_i == _NOISE_BLOCK:
-                self._noise, self._noise_i = (self._rng.standard_normal(_NOISE_BLOCK)
+            if self._noise_i == NOISE_BLOCK:
+                self._noise, self._noise_i = (self._rng.standard_normal(NOISE_BLOCK)
                                               * self.params.adc_noise_v).tolist(), 0
-            i, take = self._noise_i, min(n - len(out), _NOISE_BLOCK - self._noise_i)
+            i, take = self._noise_i, min(n - len(out), NOISE_BLOCK - self._noise_i)
             out += self._noise[i:i + take]
             self._noise_i = i + take
         return np.array(out)
@@ -323,8 +323,9 @@ class Plant:
                                    f"them")
 
 
-def _rest(mj, m, d, theta_rad: float, p0_pa: float) -> None:
-    """``d`` at rest at ``theta_rad`` with both muscles at ``p0_pa`` and the slip elements
+def rest_at(mj, m, d, theta_rad: float, p0_pa: float) -> None:
+    """What :meth:`Plant.reset` does to MuJoCo's data, for hosts that step the model
+    themselves: ``d`` at rest at ``theta_rad`` with both muscles at ``p0_pa`` and the slip elements
     relaxed, forwarded (the keyframe ``home`` of rig.xml at Table 1's P0: the valves hold
     that pressure until the first command has come through the delay)."""
     mj.mj_resetData(m, d)
