@@ -74,7 +74,7 @@ class SimIO(ActuatorIO):
         self._y = self.plant.step_pressures(p_anterior_mpa, p_posterior_mpa)
 
     def extra(self) -> dict[str, float]:
-        return dict(self.plant.state)
+        return self.plant.state  # a new dict every call
 
     def close(self) -> None:
         pass

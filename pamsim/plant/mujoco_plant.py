@@ -138,6 +138,8 @@ class Plant:
                               f"number of physics steps of {self.physics_dt!r} s")
         self.model = build_model(p, self.load_kg, self.physics_dt, xml=xml)
         self.data = mujoco.MjData(self.model)
+        # numpy views of the data's arrays, made once (each attribute access makes one)
+        self._views = _Views(self.data)
         self._gravity_moment: float | None = None
         self._scratch = None
         self._radius, self._yn = p.pulley_radius_m, p.nominal_length_m
@@ -183,31 +185,33 @@ class Plant:
         """Command both muscle pressures for one period ``ts`` with ``tau_ext`` [N m] on the
         joint (``qfrc_applied``); measured angle after it [deg]."""
         p_max = self.params.p_max_mpa
-        p_a = _check_pressure("anterior", p_a_mpa, p_max)
-        p_p = _check_pressure("posterior", p_p_mpa, p_max)
-        return self._advance(p_a, p_p, tau_ext)
+        if not (type(p_a_mpa) is float and 0.0 <= p_a_mpa <= p_max
+                and type(p_p_mpa) is float and 0.0 <= p_p_mpa <= p_max):  # else: say which
+            p_a_mpa = _check_pressure("anterior", p_a_mpa, p_max)
+            p_p_mpa = _check_pressure("posterior", p_p_mpa, p_max)
+        return self._advance(p_a_mpa, p_p_mpa, tau_ext)
 
     def _advance(self, p_a: float, p_p: float, tau_ext) -> float:
         """One period with checked pressures [MPa]; the measured angle after it."""
-        d = self.data
-        d.qfrc_applied[0] = as_float("tau_ext", tau_ext, "N m") if tau_ext else 0.0
+        v = self._views
+        v.qfrc_applied[0] = as_float("tau_ext", tau_ext, "N m") if tau_ext else 0.0
         self._cmd = (p_a, p_p)
-        ctrl = d.ctrl
+        ctrl = v.ctrl
         ctrl[0] = p_a * MPA
         ctrl[1] = p_p * MPA
-        self._mj.mj_step(self.model, d, self._nsub)
+        self._mj.mj_step(self.model, self.data, self._nsub)
         self._k += 1
         if any(self._warning.tolist()):
             self._raise_warning()
-        theta = d.qpos[0]
-        if not (math.isfinite(theta) and math.isfinite(d.qvel[0])):
+        theta, omega = v.qpos[0].item(), v.qvel[0].item()
+        if not (math.isfinite(theta) and math.isfinite(omega)):
             raise PhysicsError(f"non-finite state at t = {self.time_s:.3f} s: "
-                               f"qpos={theta!r}, qvel={d.qvel[0]!r}")
+                               f"qpos={theta!r}, qvel={omega!r}")
         return self.measure()
 
     def measure(self) -> float:
         """Sample the potentiometer through the DAQ's ADC [deg] (true angle if noise is off)."""
-        theta = float(self.data.qpos[0]) / DEG
+        theta = self._views.qpos[0].item() / DEG
         if not self.sensor_noise:
             return theta
         i = self._noise_i
@@ -245,14 +249,15 @@ class Plant:
     def state(self) -> dict[str, float]:
         """True angle and velocity, commanded and actual pressures, the muscles' tensions
         over the last physics step and their lengths (eq. 1)."""
-        d = self.data
-        theta = float(d.qpos[0])
-        y_a, y_p = self.muscle_lengths()
-        pa, pp = d.act.tolist()
-        fa, fp = d.actuator_force.tolist()
+        v = self._views
+        theta, omega = v.qpos[0].item(), v.qvel[0].item()
+        r_theta = self._radius * theta
+        y_a, y_p = self._yn + r_theta, self._yn - r_theta  # eq. 1 (muscle_lengths)
+        pa, pp = v.act.tolist()
+        fa, fp = v.actuator_force.tolist()
         return {
             "theta_deg": theta / DEG,
-            "omega_deg_s": float(d.qvel[0]) / DEG,
+            "omega_deg_s": omega / DEG,
             "p_a_cmd_mpa": self._cmd[0],
             "p_p_cmd_mpa": self._cmd[1],
             "p_a_mpa": pa / MPA,
@@ -321,6 +326,16 @@ class Plant:
                                    f"(count {n}, info {info}): the simulation became "
                                    f"unstable; if the plant parameters were changed, check "
                                    f"them")
+
+
+class _Views:
+    """The data's arrays a period reads and writes, as views made once."""
+
+    __slots__ = ("qpos", "qvel", "ctrl", "act", "actuator_force", "qfrc_applied")
+
+    def __init__(self, d) -> None:
+        for name in self.__slots__:
+            setattr(self, name, getattr(d, name))
 
 
 def rest_at(mj, m, d, theta_rad: float, p0_pa: float) -> None:
