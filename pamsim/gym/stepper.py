@@ -17,14 +17,14 @@ import os
 import shutil
 import tempfile
 import time
-import warnings
 from ctypes import POINTER, c_double, c_int, c_long, c_void_p
 from functools import cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, PhysicsError
+from ..errors import ConfigError, PhysicsError, notice
 from ..fmi.build import FMUBuildError, compile_jobs, find_compiler
 from ..fmi.cache import cache_dir
 from ..fmi.rig_build import mujoco_files
@@ -49,7 +49,7 @@ class StepperFallback(UserWarning):
 
 
 def _source() -> Path:
-    return Path(__file__).resolve().parent / SOURCE
+    return Path(str(resources.files("pamsim.gym") / SOURCE))
 
 
 def library_path() -> Path:
@@ -89,14 +89,14 @@ def stepper():
         if not path.is_file():
             t0 = time.perf_counter()
             _build(path)
-            warnings.warn(f"built the vectorised rig stepper into {path} in "
-                          f"{time.perf_counter() - t0:.1f} s (once for this source)",
-                          StepperBuilt, stacklevel=2)
+            notice(f"built the vectorised rig stepper into {path} in "
+                   f"{time.perf_counter() - t0:.1f} s (once for this source)",
+                   StepperBuilt, stacklevel=2)
         lib = ctypes.CDLL(str(path))
     except (FMUBuildError, ConfigError, OSError) as exc:
-        warnings.warn(f"the vectorised rig stepper cannot be built here "
-                      f"({' '.join(str(exc).split())}); the rigs are stepped by a Python "
-                      f"loop (the same results, slower)", StepperFallback, stacklevel=2)
+        notice(f"the vectorised rig stepper cannot be built here "
+               f"({' '.join(str(exc).split())}); the rigs are stepped by a Python loop "
+               f"(the same results, slower)", StepperFallback, stacklevel=2)
         return None
     lib.pamvec_step.restype = c_long
     lib.pamvec_step.argtypes = [c_void_p, c_void_p, c_long, POINTER(c_double), c_int, c_int,
