@@ -11,6 +11,11 @@ from pathlib import Path
 
 import pytest
 
+#: Files the tests use as data (stand-in packages, user laws, FMU sources), not test
+#: modules: their doctests are not collected, which would import them into the test
+#: process (a stand-in ``nidaqmx`` there would shadow the real one).
+collect_ignore_glob = ["data/*"]
+
 
 def _rerun_analytics_off() -> Path:
     """Point rerun at a throw-away config that has analytics disabled.
