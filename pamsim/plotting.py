@@ -5,6 +5,11 @@ figure closed); figures are made with :func:`subplots` (axes always a 2-D array)
 draw the laws with :data:`STYLE` and :data:`LABELS`, so a law looks the same in every
 figure. Layouts with many long traces use :func:`margins` (fixed margins: a tight
 layout costs seconds there) and :func:`figure_legend` (one legend for the figure).
+
+A figure drawn again and again with other data (the two loads of a report's figure) is
+laid out once per process (:func:`laid_out`: its axes, ticks, texts and artists) and
+saved with ``keep=True``; the caller sets its artists' data anew for each file and
+:func:`rescaled` fits the limits to them, as a new figure's would be.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from .errors import utf8
 
 __all__ = ["DPI", "PNG_COMPRESS_LEVEL", "GRID", "SHADE", "STYLE", "LABELS", "pyplot",
            "subplots", "save", "margins", "figure_legend", "plain_log_axis", "placed",
-           "drawable"]
+           "drawable", "laid_out", "rescaled"]
 
 #: Resolution of every figure [dots per inch].
 DPI = 100
@@ -58,9 +63,49 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float],
                              sharey=sharey, height_ratios=height_ratios)
 
 
-def save(fig, path) -> Path:
+#: The figures of :func:`laid_out` in this process, by their key, the oldest first.
+_LAID_OUT: dict[Any, Any] = {}
+#: Most figures :func:`laid_out` keeps open in a process (the oldest closed first).
+LAID_OUT_MAX = 8
+
+
+def laid_out(key, make):
+    """What ``make()`` returns (a figure and its artists), made on the first call with
+    ``key`` in this process and the same object on every later one: a figure laid out
+    once, its data set anew by the caller, saved with ``save(..., keep=True)``."""
+    if key not in _LAID_OUT:
+        while len(_LAID_OUT) >= LAID_OUT_MAX:
+            pyplot().close(_figure(_LAID_OUT.pop(next(iter(_LAID_OUT)))))
+        _LAID_OUT[key] = make()
+    return _LAID_OUT[key]
+
+
+def _figure(made):
+    """The figure of what a :func:`laid_out` maker returned (the figure, or a tuple that
+    starts with it)."""
+    return made[0] if isinstance(made, tuple) else made
+
+
+def _forget(fig) -> None:
+    """``fig`` out of :func:`laid_out`'s figures (it is closed)."""
+    for key in [k for k, v in _LAID_OUT.items() if _figure(v) is fig]:
+        del _LAID_OUT[key]
+
+
+def rescaled(axes) -> None:
+    """The limits of ``axes`` (any iterable of them) fitted to their artists' data as
+    they are now, as matplotlib fits a new figure's (shared axes together)."""
+    axes = list(np.ravel(axes))
+    for ax in axes:
+        ax.relim()
+    for ax in axes:
+        ax.autoscale_view()
+
+
+def save(fig, path, keep: bool = False) -> Path:
     """Write ``fig`` to ``path`` at :data:`DPI` (its folder made if needed), close it and
-    return the path. The figure is closed even when writing fails.
+    return the path. The figure is closed even when writing fails; ``keep`` leaves a
+    figure of :func:`laid_out` open for its next data (unless writing failed).
 
     Before it is drawn, what matplotlib would place by measuring every tick label is
     placed without measuring where the result is the same (:func:`placed`), and the PNG
@@ -71,7 +116,12 @@ def save(fig, path) -> Path:
         drawable(fig)
         placed(fig)
         fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-    finally:
+    except BaseException:
+        _forget(fig)
+        pyplot().close(fig)
+        raise
+    if not keep:
+        _forget(fig)
         pyplot().close(fig)
     return path
 
@@ -80,12 +130,31 @@ def drawable(fig) -> None:
     """Texts of ``fig`` that hold undecodable bytes of a path (a file name that is not
     UTF-8, read as lone surrogates) shown with U+FFFD instead: the font engine takes
     UTF-8 text only."""
-    from matplotlib.text import Text  # heavy: imported on use, like pyplot
-
-    for text in fig.findobj(Text):
+    for text in _texts(fig):
         s = text.get_text()
         if utf8(s) is not s:
             text.set_text(utf8(s))
+    for ax in fig.axes:  # tick labels given as strings (a number's are plain ASCII)
+        for axis in (ax.xaxis, ax.yaxis):
+            fmt = axis.get_major_formatter()
+            if isinstance(getattr(fmt, "seq", None), list):
+                fmt.seq = [utf8(v) if isinstance(v, str) else v for v in fmt.seq]
+
+
+def _texts(fig) -> list:
+    """The texts of ``fig`` that a caller may have written: the figure's, its legends',
+    and each axes' titles, axis labels, texts and legend (not its tick labels, made by
+    formatters, which :func:`drawable` sees to)."""
+    out = list(fig.texts)
+    legends = list(fig.legends)
+    for ax in fig.axes:
+        out += [*ax.texts, ax.title, ax._left_title, ax._right_title, ax.xaxis.label,
+                ax.yaxis.label]
+        if ax.get_legend() is not None:
+            legends.append(ax.get_legend())
+    for legend in legends:
+        out += [*legend.get_texts(), legend.get_title()]
+    return out
 
 
 def placed(fig) -> None:

@@ -9,6 +9,7 @@ from pamsim.cli import main
 from pamsim.errors import ConfigError
 from pamsim.laws import make_controller
 from pamsim.studies.report import TARGETS, paper_row, targets
+from pamsim.studies.reproduce import FIGURES
 from pamsim.studies.track import TRACK_KEYS, TrackResult, TrackSpec, design_model, track
 
 
@@ -135,7 +136,13 @@ def test_reproduce_json_contract(tmp_path, capsys):
     rc = main(["reproduce", "--out", str(tmp_path), "--cycles", "2", "--json"])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs"}
+    assert set(doc) == {"identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs",
+                        "figures"}
+    # every figure the report shows, with what drawing it cost (one file each)
+    assert sorted(f["name"] for f in doc["figures"]) == sorted(
+        [*FIGURES.values(), "fig_validation.png"])
+    assert all(f["cpu_s"] > 0 and (tmp_path / "img" / f["name"]).is_file()
+               for f in doc["figures"])
     assert set(doc["identification"]) == {"experiments", "mean", "sd", "chosen"}
     # every run it made, with its simulated time: 9 experiments, 120 runs, 2 authorities
     # (and the validation's 24 cells of ten cycles: no 2-cycle run can stand for one)
@@ -224,7 +231,6 @@ def test_the_printed_law_stands_beside_the_papers_columns():
 
 def test_the_report_keeps_the_paper_columns_and_what_is_beyond_apart():
     from pamsim.studies.report import results_markdown
-    from pamsim.studies.reproduce import FIGURES
 
     rows = _rows()
     tuned = {"description": "", "dfismc": {"alpha": 0.8}, "dsmc": {"lam": 0.1}}

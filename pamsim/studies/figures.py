@@ -13,7 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from ..plotting import GRID, LABELS, SHADE, STYLE, figure_legend, margins, plain_log_axis, save
+from ..plotting import (
+    GRID,
+    LABELS,
+    SHADE,
+    STYLE,
+    figure_legend,
+    laid_out,
+    margins,
+    plain_log_axis,
+    rescaled,
+    save,
+)
 from ..plotting import subplots as _subplots
 
 __all__ = ["plot_runs", "plot_traces", "plot_bars", "time_label", "find", "decimated",
@@ -83,34 +94,41 @@ def _shade(ax, warmup_s: float) -> None:
         ax.axvspan(0.0, warmup_s, color=SHADE, lw=0)
 
 
-def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str], path,
-                title: str, warmup_s: Mapping[str, float], laws: Sequence[str],
-                names: Mapping[str, str] | None = None, behind=None,
-                col_titles: bool = True) -> None:
-    """Angle (reference and every law) in the first row, then one row of tracking error
-    per law, a column per scenario; ``runs[sid][law]`` holds the run's ``t_s``,
-    ``ref_deg`` and ``y_deg``. ``behind[sid][law]``, if given, is a run drawn in grey
-    behind that law's error (the memoryless law beside a learning one)."""
-    names = {**LABELS, **(names or {})}
-    scenarios = list(scenarios)
+def _trace_lines(runs, scenarios: Sequence[str], laws: Sequence[str], behind):
+    """Every line of :func:`plot_traces` in the order it is drawn: ``(column, row, what,
+    law, x, y)``, ``what`` one of ``ref``, ``y``, ``behind`` and ``err``."""
+    for j, sid in enumerate(scenarios):
+        ref = _cols(runs[sid][laws[0]])
+        yield j, 0, "ref", "ref", ref["t_s"], ref["ref_deg"]
+        for i, law in enumerate(laws, start=1):
+            c = _cols(runs[sid][law])
+            yield j, 0, "y", law, c["t_s"], c["y_deg"]
+            if behind is not None and law in behind.get(sid, {}):
+                b = _cols(behind[sid][law])
+                yield j, i, "behind", law, b["err_t_s"], b["err_deg"]
+            yield j, i, "err", law, c["err_t_s"], c["err_deg"]
+
+
+def _trace_layout(series, scenarios: Sequence[str], warmup_s: Mapping[str, float],
+                  laws: Sequence[str], names: Mapping[str, str], col_titles: bool):
+    """The figure of :func:`plot_traces` with its lines (drawn from ``series``, the first
+    data), its axes, texts and legend: ``(figure, lines)``."""
     n = len(scenarios)
     fig, axes = _subplots(1 + len(laws), n, figsize=(max(3.6 * n, 8.0), 1.7 * (2 + len(laws))),
                           sharex="col")
+    lines = []
+    for j, i, what, law, x, y in series:
+        style = STYLE.get(law, {})
+        if what == "behind":
+            kw = {"zorder": 1, "label": "the same law, memoryless", **STYLE["memoryless"]}
+        elif what == "err":
+            kw = {"label": names.get(law, law), "zorder": 2, **{**style, "ls": "-", "lw": 0.9}}
+        else:
+            kw = {"label": names.get(law, law), **style}
+        lines += axes[i, j].plot(x, y, **kw)
     for j, sid in enumerate(scenarios):
-        ref = _cols(runs[sid][laws[0]])
-        axes[0, j].plot(ref["t_s"], ref["ref_deg"], label=names["ref"], **STYLE["ref"])
         if col_titles:
             axes[0, j].set_title(sid, fontsize=9)
-        for i, law in enumerate(laws, start=1):
-            c = _cols(runs[sid][law])
-            style = STYLE.get(law, {})
-            axes[0, j].plot(c["t_s"], c["y_deg"], label=names.get(law, law), **style)
-            if behind is not None and law in behind.get(sid, {}):
-                b = _cols(behind[sid][law])
-                axes[i, j].plot(b["err_t_s"], b["err_deg"], zorder=1,
-                                label="the same law, memoryless", **STYLE["memoryless"])
-            axes[i, j].plot(c["err_t_s"], c["err_deg"], label=names.get(law, law),
-                            zorder=2, **{**style, "ls": "-", "lw": 0.9})
         for ax in axes[:, j]:
             _shade(ax, warmup_s[sid])
             ax.grid(**GRID)
@@ -122,11 +140,34 @@ def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str],
     for j in range(n):  # the laws' errors on one scale per scenario
         for i in range(2, len(laws) + 1):
             axes[i, j].sharey(axes[1, j])
-        axes[1, j].autoscale(axis="y")
-    fig.suptitle(title)
     figure_legend(fig, axes)
     margins(fig, left=0.85, bottom=0.55, top=0.95)
-    save(fig, path)
+    return fig, lines
+
+
+def plot_traces(runs: Mapping[str, Mapping[str, Any]], scenarios: Sequence[str], path,
+                title: str, warmup_s: Mapping[str, float], laws: Sequence[str],
+                names: Mapping[str, str] | None = None, behind=None,
+                col_titles: bool = True) -> None:
+    """Angle (reference and every law) in the first row, then one row of tracking error
+    per law, a column per scenario; ``runs[sid][law]`` holds the run's ``t_s``,
+    ``ref_deg`` and ``y_deg``. ``behind[sid][law]``, if given, is a run drawn in grey
+    behind that law's error (the memoryless law beside a learning one).
+
+    A figure of the same scenarios, laws, names and warm-up is laid out once in a
+    process (:func:`pamsim.plotting.laid_out`) and drawn again with the new lines."""
+    names = {**LABELS, **(names or {})}
+    scenarios, laws = list(scenarios), list(laws)
+    series = list(_trace_lines(runs, scenarios, laws, behind))
+    key = ("traces", tuple(s[:4] for s in series), tuple(names.get(law, law) for law in laws),
+           tuple(warmup_s[sid] for sid in scenarios), col_titles)
+    fig, lines = laid_out(key, lambda: _trace_layout(series, scenarios, warmup_s, laws, names,
+                                                     col_titles))
+    for line, (*_, x, y) in zip(lines, series, strict=True):
+        line.set_data(x, y)
+    rescaled(fig.axes)
+    fig.suptitle(title)
+    save(fig, path, keep=True)
 
 
 def plot_runs(runs: Mapping[str, Any], path, title: str = "", warmup: int | None = None
@@ -143,6 +184,29 @@ def plot_runs(runs: Mapping[str, Any], path, title: str = "", warmup: int | None
                 col_titles=False)
 
 
+def _bars_layout(panels, scenarios: Sequence[str], metrics: Sequence[tuple[str, str]],
+                 log: bool):
+    """The figure of :func:`plot_bars` with its bars (of ``panels``, the first data): a
+    panel per metric, each ``[(label, law, style, values)]``; ``(figure, bars)``."""
+    fig, axes = _subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.2))
+    x = np.arange(len(scenarios))
+    bars = []
+    for ax, (_, ylabel), shown in zip(axes[0], metrics, panels, strict=True):
+        width = 0.8 / len(shown)
+        for i, (label, law, style, vals) in enumerate(shown):
+            bars.append(ax.bar(x + (i - (len(shown) - 1) / 2) * width, vals, width,
+                               color=STYLE[law]["color"], label=label, edgecolor="k",
+                               linewidth=0.3, **style))
+        ax.set_xticks(x, list(scenarios), rotation=30, fontsize=8)
+        ax.set_ylabel(ylabel)
+        if log:
+            plain_log_axis(ax)
+        ax.grid(axis="y", **GRID)
+    figure_legend(fig, axes[0], ncol=4, loc="lower center", anchor=None)
+    margins(fig, left=0.75, bottom=1.25, top=0.5, wspace=0.2)
+    return fig, bars
+
+
 def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str, dict]],
               scenarios: Sequence[str], load_kg: float, metrics: Sequence[tuple[str, str]],
               path, title: str, log: bool = False) -> None:
@@ -150,24 +214,24 @@ def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str,
     key prefix, bar keywords such as alpha and hatch): the value of a bar is
     ``row[prefix + metric]`` of that law's row (``prefix`` ``"paper_"`` for the paper's
     numbers; a group whose rows lack the metric is left out of that panel). One legend
-    under the panels."""
+    under the panels. Laid out once a process for the same groups, scenarios and
+    metrics (:func:`pamsim.plotting.laid_out`), the bars' heights set anew."""
     scenarios = list(scenarios)
-    fig, axes = _subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.2))
-    x = np.arange(len(scenarios))
-    for ax, (metric, ylabel) in zip(axes[0], metrics, strict=True):
+    panels = []
+    for metric, _ in metrics:
         shown = [g for g in groups if g[3] + metric in find(g[1], scenarios[0], g[2], load_kg)]
-        width = 0.8 / len(shown)
-        for i, (label, rows, law, prefix, style) in enumerate(shown):
-            vals = [find(rows, s, law, load_kg)[prefix + metric] for s in scenarios]
-            ax.bar(x + (i - (len(shown) - 1) / 2) * width, vals, width,
-                   color=STYLE[law]["color"], label=label, edgecolor="k", linewidth=0.3,
-                   **style)
-        ax.set_xticks(x, list(scenarios), rotation=30, fontsize=8)
-        ax.set_ylabel(ylabel)
-        if log:
+        panels.append([(label, law, style, [find(rows, s, law, load_kg)[prefix + metric]
+                                            for s in scenarios])
+                       for label, rows, law, prefix, style in shown])
+    key = ("bars", tuple(scenarios), tuple(metrics), log,
+           tuple(tuple((label, law, repr(style)) for label, law, style, _ in p) for p in panels))
+    fig, bars = laid_out(key, lambda: _bars_layout(panels, scenarios, metrics, log))
+    for container, (*_, vals) in zip(bars, [g for p in panels for g in p], strict=True):
+        for rect, v in zip(container.patches, vals, strict=True):
+            rect.set_height(v)
+    rescaled(fig.axes)
+    if log:
+        for ax in fig.axes:
             plain_log_axis(ax)
-        ax.grid(axis="y", **GRID)
     fig.suptitle(title)
-    figure_legend(fig, axes[0], ncol=4, loc="lower center", anchor=None)
-    margins(fig, left=0.75, bottom=1.25, top=0.5, wspace=0.2)
-    save(fig, path)
+    save(fig, path, keep=True)

@@ -63,7 +63,7 @@ DEFAULT_WORKERS = 2
 #: The plants of a worker's last runs, reused by its next ones on the same plant.
 _PLANTS: dict = {}
 #: Keys of the ``pamsim reproduce --json`` document (a contract).
-JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs")
+JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs", "figures")
 
 #: Figure keys and file names, after the paper's figures they stand for.
 FIGURES = {"fig2": "fig2_identification.png", "fig4": "fig4_sines_noload.png",
@@ -139,9 +139,33 @@ def _cell(args: tuple[int, TrackSpec]) -> tuple[float, dict]:
                            "engine": rec.meta.get("engine", "python")}
 
 
+def _figures(jobs: list[tuple]) -> dict[str, float]:
+    """Worker: figures drawn one after the other (those of one function: a figure laid
+    out once is drawn again with the next one's data); the CPU time of each [s], by its
+    file's name."""
+    out = {}
+    for fn, args, kwargs in jobs:
+        cpu0 = time.process_time()
+        fn(*args, **kwargs)
+        out[_figure_name(args)] = time.process_time() - cpu0
+    return out
+
+
+def _figure_name(args) -> str:
+    return next(a for a in args if isinstance(a, Path)).name
+
+
+def _by_function(jobs: list[tuple]) -> list[tuple]:
+    """``("figures", jobs)`` tasks of ``jobs``, one per drawing function, in order."""
+    groups: dict[Any, list] = {}
+    for job in jobs:
+        groups.setdefault(job[0], []).append(job)
+    return [("figures", group) for group in groups.values()]
+
+
 def _task(task: tuple) -> Any:
     """Worker: one experiment (run and fit), one run (:func:`_run`), one validation cell,
-    the authority of one load, or one figure."""
+    the authority of one load, or figures (:func:`_figures`)."""
     kind, arg = task
     if kind == "experiment":
         return run_experiment(*arg)
@@ -151,8 +175,7 @@ def _task(task: tuple) -> Any:
         return _cell(arg)
     if kind == "authority":
         return _authority(*arg)
-    fn, args, kwargs = arg
-    return fn(*args, **kwargs)
+    return _figures(arg)
 
 
 def _task_name(task: tuple) -> str:
@@ -169,7 +192,7 @@ def _task_name(task: tuple) -> str:
         cell = validate.CELLS[arg[0]]
         return (f"the validation cell {cell.scenario}, {cell.load_kg:g} kg, "
                 f"{cell.controller}")
-    return f"the figure {next(a for a in arg[1] if isinstance(a, Path)).name}"
+    return "the figure " + ", ".join(_figure_name(args) for _, args, _ in arg)
 
 
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
@@ -267,6 +290,7 @@ class _Pipeline:
         self.cells: dict[int, int | None] = {}  # validation cell -> the plan run it reuses
         self.cell_out: dict[int, tuple] = {}  # validation cell -> its own (rmste, ran)
         self.val_doc: dict | None = None
+        self.figure_cpu: dict[str, float] = {}  # figure file -> its drawing's CPU time [s]
 
     def more(self, i: int, out) -> list:
         """The tasks that the end of task ``i`` starts; its failure raised here."""
@@ -279,7 +303,8 @@ class _Pipeline:
         new = (self._experiment(out.value) if kind == "experiment" else
                self._ran(task, out.value) if kind == "run" else
                self._authority(arg[0], out.value) if kind == "authority" else
-               self._cell_done(arg[0], out.value) if kind == "cell" else [])
+               self._cell_done(arg[0], out.value) if kind == "cell" else
+               self._drawn(out.value))
         self.tasks += new
         return new
 
@@ -292,13 +317,17 @@ class _Pipeline:
             new += [("run", (spec, self.rerun)) for _, spec in self.plan]
             new += self._cells(res.fit.model)
         if len(self.experiments) == len(paper_experiments()):
-            new.append(("figure", (plot_fits, (self.identification(), self.img / FIGURES["fig2"]),
-                                   {})))
+            new += _by_function([(plot_fits, (self.identification(),
+                                              self.img / FIGURES["fig2"]), {})])
         return new
 
     def identification(self):
         """The Table 2 analogue, the experiments in their own order."""
         return report_from_fits(self.experiments[e.name] for e in paper_experiments())
+
+    def _drawn(self, cpu: dict[str, float]) -> list:
+        self.figure_cpu.update(cpu)
+        return []
 
     def _authority(self, load: float, value) -> list:
         self.auth[load], self.walls[load] = value[0], value[1:]
@@ -320,8 +349,8 @@ class _Pipeline:
             if group not in self.drawn and all(self._complete(r) for r in roles):
                 self.drawn.add(group)
                 rows, cols = _collect(self.results(roles))
-                new += [("figure", job) for job in _figure_jobs(
-                    group, rows, cols, self.warm_s, self.img, self.warmup_cycles)]
+                new += _by_function(_figure_jobs(group, rows, cols, self.warm_s, self.img,
+                                                 self.warmup_cycles))
         return new + self._validation()
 
     def _cells(self, model) -> list:
@@ -349,7 +378,7 @@ class _Pipeline:
             return []
         self.val_doc = validate.document([validate.cell_row(c, rmste[i]) for i, c in
                                           enumerate(validate.CELLS)], self.val_model)
-        return [("figure", (validate.plot, (self.val_doc, self.img / validate.FIGURE), {}))]
+        return _by_function([(validate.plot, (self.val_doc, self.img / validate.FIGURE), {})])
 
     def validation_runs(self) -> list[dict[str, Any]]:
         """The validation's own runs (not the report's), as :func:`_runs` lists them."""
@@ -440,9 +469,12 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
         ``rmste_cycles_deg``. ``runs`` lists every run made (identification, tracking,
         authority, and the validation's cells that no tracking run made already) with
         its ``sim_s`` [s], ``wall_s`` [s] and ``engine``; ``sim_s`` is their sum and
-        ``wall_s`` the whole command's [s]. results.json adds ``variant_rows`` (the
+        ``wall_s`` the whole command's [s]; ``figures`` lists every figure drawn
+        (``name``, its file; ``key``; ``cpu_s``, the CPU time of its drawing [s]).
+        results.json adds ``variant_rows`` (the
         printed law, DSMC with its observer), the retuned runs and the validation
-        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` (machine-dependent).
+        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` and ``figures``
+        (machine-dependent).
     """
     with FolderLock(out_dir, "--out"):  # one reproduction into a folder at a time
         return _reproduce(Path(out_dir), workers, cycles, warmup_cycles, rerun_dir, progress,
@@ -468,7 +500,10 @@ def _reproduce(out_dir: Path, workers: int, cycles: int, warmup_cycles: int, rer
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
-    return _write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs)
+    doc = _write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs)
+    names = {name: key for key, name in {**FIGURES, "figval": validate.FIGURE}.items()}
+    return {**doc, "figures": [{"name": name, "key": names.get(name), "cpu_s": cpu}
+                               for name, cpu in sorted(pipe.figure_cpu.items())]}
 
 
 def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict[str, Any]:

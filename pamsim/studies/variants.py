@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..plotting import GRID, SHADE, STYLE, margins, save, subplots
+from ..plotting import GRID, SHADE, STYLE, laid_out, margins, rescaled, save, subplots
 from ..trajectories import SCENARIOS
 from .figures import decimated, find, plot_bars, time_label
 from .track import LOADS_KG
@@ -70,33 +70,50 @@ def markdown(rows: Mapping[str, Sequence[Mapping[str, Any]]], figures: Mapping[s
     return "\n".join(lines)
 
 
-def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
-                warm_s: Mapping[str, float]) -> None:
-    """Tracking error per scenario (columns) for each law and variant (rows); each row
-    has its own scale, so the printed law's tens of degrees and the delay law's few
-    are both read in full. ``cols[role][load][sid][law]`` holds the run's columns."""
+def _errors_layout(series, warm_s: Mapping[str, float]):
+    """The figure of :func:`plot_errors` with its lines (drawn from ``series``, the first
+    data), axes and texts: ``(figure, lines)``."""
     n = len(SCENARIOS)
     fig, axes = subplots(len(_ERROR_ROWS), n, figsize=(3.4 * n, 1.75 * len(_ERROR_ROWS)),
                          sharex="col", sharey="row")
-    for i, (label, role, law) in enumerate(_ERROR_ROWS):
-        for j, sid in enumerate(SCENARIOS):
-            c = decimated(cols[role][load][sid][law])
-            ax = axes[i, j]
-            style = {**STYLE[law], "ls": "-", "lw": 0.8}
-            ax.plot(c["err_t_s"], c["err_deg"], **style)
-            if warm_s[sid] > 0:
-                ax.axvspan(0.0, warm_s[sid], color=SHADE, lw=0)
-            ax.grid(**GRID)
-            ax.tick_params(labelsize=7)
-            if i == 0:
-                ax.set_title(sid, fontsize=9)
+    lines = []
+    for i, j, law, x, y in series:
+        sid = list(SCENARIOS)[j]
+        ax = axes[i, j]
+        lines += ax.plot(x, y, **{**STYLE[law], "ls": "-", "lw": 0.8})
+        if warm_s[sid] > 0:
+            ax.axvspan(0.0, warm_s[sid], color=SHADE, lw=0)
+        ax.grid(**GRID)
+        ax.tick_params(labelsize=7)
+        if i == 0:
+            ax.set_title(sid, fontsize=9)
+    for i, (label, _, _) in enumerate(_ERROR_ROWS):
         axes[i, 0].set_ylabel(f"{label}\nerror [deg]", fontsize=7)
     for j in range(n):
         axes[-1, j].set_xlabel(time_label(warm_s[list(SCENARIOS)[j]]) if j == 0 else "time [s]",
                                fontsize=7)
-    fig.suptitle(title)
     margins(fig, left=0.85, bottom=0.5, top=0.55, hspace=0.25, wspace=0.12)
-    save(fig, path)
+    return fig, lines
+
+
+def plot_errors(cols: Mapping[str, Mapping], load: float, path, title: str,
+                warm_s: Mapping[str, float]) -> None:
+    """Tracking error per scenario (columns) for each law and variant (rows); each row
+    has its own scale, so the printed law's tens of degrees and the delay law's few
+    are both read in full. ``cols[role][load][sid][law]`` holds the run's columns.
+    Laid out once a process for a warm-up (:func:`pamsim.plotting.laid_out`)."""
+    series = []
+    for i, (_, role, law) in enumerate(_ERROR_ROWS):
+        for j, sid in enumerate(SCENARIOS):
+            c = decimated(cols[role][load][sid][law])
+            series.append((i, j, law, c["err_t_s"], c["err_deg"]))
+    key = ("errors", tuple(warm_s[sid] for sid in SCENARIOS))
+    fig, lines = laid_out(key, lambda: _errors_layout(series, warm_s))
+    for line, (*_, x, y) in zip(lines, series, strict=True):
+        line.set_data(x, y)
+    rescaled(fig.axes)
+    fig.suptitle(title)
+    save(fig, path, keep=True)
 
 
 def figure_jobs(rows, cols, warm_s: Mapping[str, float], img: Path) -> list[tuple]:
