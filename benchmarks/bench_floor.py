@@ -4,7 +4,8 @@ A job's floor is what its simulations cost at the native loop's speed: the simul
 seconds of every run it makes (identification and authority included) divided by the
 native loop's real-time factor (measured in the same bench run, on one core), divided
 by the worker processes. ``reproduce_vs_floor`` is the wall time of ``pamsim
-reproduce`` (its default workers, from the command's start to its exit) over that;
+reproduce`` (its default workers, from the command's start to its exit) over that,
+``figures_cpu_s`` the CPU time its workers spent drawing its figures;
 ``sweep_vs_floor`` the same for ``pamsim sweep`` of :data:`SWEEP_SPEC` (200 points, the
 gait, 2 workers), beside the wall time of its points alone (``run_study``) and the
 supervised pool's own cost per task. Each also gives the CPU time of its processes,
@@ -86,6 +87,8 @@ def reproduce(native_rtf: float) -> dict:
     engines = [r["engine"] for r in doc["runs"]]
     return {"reproduce_vs_floor": run["wall_s"] / floor, "wall_s": run["wall_s"],
             "cpu_s": run["cpu_s"], "own_wall_s": doc["wall_s"], "floor_s": floor,
+            "figures_cpu_s": sum(f["cpu_s"] for f in doc["figures"]),
+            "figures": len(doc["figures"]),
             "floor_cpu_s": doc["sim_s"] / native_rtf, "sim_s": doc["sim_s"],
             "workers": DEFAULT_WORKERS, "runs": len(engines),
             "python_runs": engines.count("python")}

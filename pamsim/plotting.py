@@ -23,7 +23,7 @@ from .errors import utf8
 
 __all__ = ["DPI", "PNG_COMPRESS_LEVEL", "GRID", "SHADE", "STYLE", "LABELS", "pyplot",
            "subplots", "save", "margins", "figure_legend", "plain_log_axis", "placed",
-           "drawable", "laid_out", "rescaled"]
+           "drawable", "laid_out", "rescaled", "warmed"]
 
 #: Resolution of every figure [dots per inch].
 DPI = 100
@@ -52,6 +52,16 @@ def pyplot():
     import matplotlib.pyplot as plt  # heavy: kept off the import path of pamsim
 
     return plt
+
+
+def warmed() -> None:
+    """matplotlib imported and its fonts loaded (a small figure drawn, nothing written):
+    done once before worker processes fork, each of them draws without paying for
+    it again."""
+    fig, axes = subplots(figsize=(1.0, 1.0))
+    axes[0, 0].set_title("0")
+    fig.canvas.draw()
+    pyplot().close(fig)
 
 
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float],

@@ -43,17 +43,18 @@ __all__ = ["controller_step_us", "closed_loop", "run",
 #: physics is MuJoCo's, plugins included: what is left is the DAQ's model and the
 #: checks), the Python closed loop within 2x, reproduce in 15 s on 2 cores and within
 #: 1.5x of its floor (its simulated time at the native loop's speed over its workers),
-#: and a recording costing less than a fifth of the run it records.
+#: its figures drawn in 2 s of CPU, and a recording costing less than a fifth of the
+#: run it records.
 TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us": 15.0,
            "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 2.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
            "native_loop_vs_mujoco": 1.2, "plant_step_vs_mujoco": 1.3,
-           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3}
+           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3, "figures_cpu_s": 2.0}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
              "closed_loop_vs_mujoco", "plant_step_vs_mujoco", "native_loop_rtf",
-             "native_loop_vs_mujoco", "reproduce_wall_s", "reproduce_vs_floor",
-             "sweep_vs_floor")
+             "native_loop_vs_mujoco", "recording_overhead_pct", "reproduce_wall_s",
+             "reproduce_vs_floor", "figures_cpu_s", "sweep_vs_floor")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -162,7 +163,9 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
            "native_loop_rtf": native["native_loop_rtf"],
            "native_loop_vs_mujoco": native["native_loop_vs_mujoco"],
            "reproduce_wall_s": rep,
+           "recording_overhead_pct": recording["recording_overhead_pct"],
            "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"],
+           "figures_cpu_s": vs_floor and vs_floor["figures_cpu_s"],
            "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"]}
     return {**doc, "details": {"closed_loop": loop, "native_loop": native,
                                "reproduce": vs_floor, "sweep": floors["sweep"],
@@ -218,7 +221,10 @@ def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                   _verdict(rep["2"], T["reproduce_wall_s_2"])),
                  ("pamsim reproduce / its floor", f"{res['reproduce_vs_floor']:.2f}",
                   f"<= {T['reproduce_vs_floor']:g}",
-                  _verdict(res["reproduce_vs_floor"], T["reproduce_vs_floor"]))]
+                  _verdict(res["reproduce_vs_floor"], T["reproduce_vs_floor"])),
+                 ("pamsim reproduce, its figures' CPU", f"{res['figures_cpu_s']:.1f} s",
+                  f"<= {T['figures_cpu_s']:g} s",
+                  _verdict(res["figures_cpu_s"], T["figures_cpu_s"]))]
     rows.append(("pamsim sweep, 200-point Monte Carlo / its floor",
                  f"{res['sweep_vs_floor']:.2f}", f"<= {T['sweep_vs_floor']:g}",
                  _verdict(res["sweep_vs_floor"], T["sweep_vs_floor"])))

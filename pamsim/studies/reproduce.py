@@ -45,6 +45,7 @@ from ..metrics import cycle_rmste, learning_summary
 from ..outputs import replacing
 from ..plant.authority import authority, authority_sim_s
 from ..plant.factory import PlantFactory
+from ..plotting import warmed
 from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
@@ -404,6 +405,7 @@ def _run_all(specs_of, params, workers: int, rerun_dir, progress: bool, img: Pat
     processes that end with the command (Ctrl-C, SIGTERM); a task whose worker dies is
     one line naming it."""
     native_library()  # built (and said) once here, before the workers fork
+    warmed()  # matplotlib imported once here too, not by each worker
     n_runs = len(specs_of(None))
     with WorkerPool(max(1, workers)) as pool, bar(n_runs, "reproduce", enabled=progress) as pbar:
         pipe = _Pipeline(specs_of, params, rerun_dir, img, warm_s, warmup_cycles, pbar)
