@@ -13,6 +13,7 @@ import re
 import tempfile
 import uuid
 import warnings
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,13 +127,28 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
         raise ConfigError("log_run needs rec=, path= or spawn=True")
     check_recording_enabled(f"the recording {str(out)!r}" if out else "the recording")
     rid = recording_id or str(uuid.uuid4())
-    bp = make_blueprint(scene=model is not None,
-                        eye=scene_eye(model) if model is not None else None)
+    bp = _blueprint(model)
     if out is not None:
         _save(out, record, model, label, scene_stride, rid, bp)
     if spawn:
         _stream_to_viewer(record, model, label, scene_stride, rid, bp)
     return out
+
+
+#: The default blueprint of each model seen in this process (and None's, no scene).
+_BLUEPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_NO_SCENE: list = []
+
+
+def _blueprint(model):
+    """The default blueprint for ``model`` (None: no scene), built once per model."""
+    if model is None:
+        if not _NO_SCENE:
+            _NO_SCENE.append(make_blueprint(scene=False))
+        return _NO_SCENE[0]
+    if model not in _BLUEPRINTS:
+        _BLUEPRINTS[model] = make_blueprint(scene=True, eye=scene_eye(model))
+    return _BLUEPRINTS[model]
 
 
 #: How long rerun may take to encode a recording in memory [s] (a run of an hour

@@ -8,6 +8,7 @@ columns at :data:`SCENE_RATE_HZ`, static geometry once.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
@@ -288,30 +289,48 @@ def _log_bodies(model, rp: _Replay, rec, index, bpaths, drawn, site_ids) -> list
     return written
 
 
-def _log_geometry(model, rec, bpaths, drawn, site_ids) -> list[str]:
-    """Geoms and sites in their bodies' frames, once (static)."""
+#: The static geometry of each model seen in this process (:func:`_geometry`), by the
+#: geoms and sites drawn: built once, logged into every recording of the model.
+_GEOMETRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _geometry(model, bpaths, drawn, site_ids) -> list[tuple[str, tuple]]:
+    """Geoms and sites in their bodies' frames: ``(entity path, archetypes)`` each,
+    built once per model and set of drawn geoms and sites."""
     import mujoco  # heavy: kept off the import path of pamsim
 
+    key = (tuple(drawn), tuple(site_ids))
+    cached = _GEOMETRY.setdefault(model, {})
+    if key in cached:
+        return cached[key]
     rr = rerun_module()
-    written = []
+    out = []
     for g in drawn:
         shape = _shape(model, g)
         if shape is None:
             continue
         gpath = (f"{bpaths[model.geom_bodyid[g]]}/"
                  f"{_name(model, mujoco.mjtObj.mjOBJ_GEOM, g, 'geom')}")
-        rec.log(gpath, rr.Transform3D(translation=model.geom_pos[g],
-                                      quaternion=_xyzw(model.geom_quat[g])), shape, static=True)
-        written.append(gpath)
+        out.append((gpath, (rr.Transform3D(translation=model.geom_pos[g],
+                                           quaternion=_xyzw(model.geom_quat[g])), shape)))
     for x in site_ids:
         spath = (f"{bpaths[model.site_bodyid[x]]}/"
                  f"{_name(model, mujoco.mjtObj.mjOBJ_SITE, x, 'site')}")
         color = np.rint(np.clip(model.site_rgba[x], 0, 1) * 255).astype(np.uint8)
-        rec.log(spath, rr.Transform3D(translation=model.site_pos[x],
-                                      quaternion=_xyzw(model.site_quat[x])),
-                rr.Ellipsoids3D(half_sizes=[[model.site_size[x][0]] * 3], colors=[color],
-                                fill_mode="solid"), static=True)
-        written.append(spath)
+        out.append((spath, (rr.Transform3D(translation=model.site_pos[x],
+                                           quaternion=_xyzw(model.site_quat[x])),
+                            rr.Ellipsoids3D(half_sizes=[[model.site_size[x][0]] * 3],
+                                            colors=[color], fill_mode="solid"))))
+    cached[key] = out
+    return out
+
+
+def _log_geometry(model, rec, bpaths, drawn, site_ids) -> list[str]:
+    """Geoms and sites in their bodies' frames, once (static)."""
+    written = []
+    for path, archetypes in _geometry(model, bpaths, drawn, site_ids):
+        rec.log(path, *archetypes, static=True)
+        written.append(path)
     return written
 
 
