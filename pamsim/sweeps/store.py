@@ -3,8 +3,10 @@
 The file is opened without following a link and must be a regular file (a link or
 a fifo planted in the folder is refused, naming it). Each row is handed to the
 operating system in one ``write`` of a whole line on a
-file opened for appending, and forced to disk, so the file only ever ends on a
-whole row or on the part of one that an interruption cut. Reading it back, every
+file opened for appending (forced to disk at least every :data:`SYNC_INTERVAL_S` and
+when the study ends: a killed process loses no row, a power cut at most the latest
+second of them), so the file only ever ends on a whole row or on the part of one that
+an interruption cut. Reading it back, every
 line is checked (UTF-8, its number of cells, numbers where numbers belong, a known
 status); a line that fails is named (file and line) and its point counts as not
 run, so the next run runs it again. A point written twice (run again after a
@@ -18,6 +20,7 @@ import io
 import math
 import os
 import re
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -128,8 +131,15 @@ def read_store(path: Path) -> tuple[list[str] | None, dict[str, dict[str, str]],
     return header, rows, problems
 
 
+#: Most time between two syncs of ``points.csv`` to the disk [s]: a row is written whole
+#: (one ``write``) as its point ends, so a killed process loses none; a machine that
+#: loses its power loses at most this much of the latest rows (their points run again).
+SYNC_INTERVAL_S = 1.0
+
+
 class PointLog:
-    """``points.csv``: one row per finished point, each written whole as it arrives.
+    """``points.csv``: one row per finished point, each written whole as it arrives,
+    synced to the disk at least every :data:`SYNC_INTERVAL_S` and when closed.
 
     ``done`` holds the usable rows by key; ``problems`` names the lines that are not
     (their points run again).
@@ -149,6 +159,7 @@ class PointLog:
                     f"{shown(header, 300)}, this study's are {shown(self.columns, 300)}); "
                     f"use another --out")
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._synced = time.monotonic()
         self._fd = open_own(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND,
                             "the points file")
         try:
@@ -166,22 +177,32 @@ class PointLog:
         csv.writer(buf).writerow(cells)
         return buf.getvalue().encode()
 
-    def _write(self, data: bytes) -> None:
+    def _write(self, data: bytes, sync: bool = True) -> None:
         try:
             view = memoryview(data)
             while view:
                 view = view[os.write(self._fd, view):]
-            os.fsync(self._fd)
+            if sync or time.monotonic() - self._synced >= SYNC_INTERVAL_S:
+                self._sync()
         except OSError as exc:
             raise OSError(exc.errno, exc.strerror, str(self.path)) from None
 
+    def _sync(self) -> None:
+        os.fsync(self._fd)
+        self._synced = time.monotonic()
+
     def append(self, row: Mapping[str, Any]) -> None:
-        self._write(self._line([fmt_cell(row.get(c, "")) for c in self.columns]))
+        self._write(self._line([fmt_cell(row.get(c, "")) for c in self.columns]), sync=False)
 
     def close(self) -> None:
         if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+            try:
+                self._sync()
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+            finally:
+                os.close(self._fd)
+                self._fd = None
 
 
 def read_points(path, problems: list[str] | None = None) -> list[dict[str, Any]]:
