@@ -16,6 +16,7 @@ from pamsim.errors import ConfigError, PhysicsError
 from pamsim.paper_data import TABLE2
 from pamsim.sweeps import report as sweep_report
 from pamsim.sweeps import runner as sweep_runner
+from pamsim.sweeps.executors import points_per_task
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -228,6 +229,8 @@ def test_local_dask_and_serial_give_identical_results(tmp_path):
                               dask_processes=False)
     procs = sweep.run_study(study, tmp_path / "dask-procs", executor="dask", workers=1)
     assert serial.computed == local.computed == threads.computed == procs.computed == 6
+    # the worker process's tasks held two points each, their rows in point order all the same
+    assert points_per_task(6, 1) == 2
     ref = _strip(serial.rows)
     assert ref == _strip(local.rows) == _strip(threads.rows) == _strip(procs.rows)
     assert all(r["status"] != "error" for r in ref)

@@ -93,6 +93,30 @@ def _in_child(point: Point, runner, timeout_s: float | None) -> dict:
     return {"status": "error", "error": "its process gave no result"}
 
 
+#: Tasks per Dask worker a study's points are cut into (at least): enough for the workers
+#: to share the last ones out, few enough that a task's own cost is spread over many
+#: points.
+TASKS_PER_WORKER = 4
+#: Most points of one Dask task.
+MAX_POINTS_PER_TASK = 25
+
+
+def points_per_task(n: int, workers: int) -> int:
+    """Points of each Dask task for ``n`` points on ``workers`` workers: one task costs
+    the scheduler, the network and the serialisation of its arguments and result
+    (milliseconds), a point a few tens of them, so points go to the workers in batches.
+
+    >>> points_per_task(2000, 2), points_per_task(6, 2), points_per_task(100, 2)
+    (25, 1, 13)
+    """
+    return max(1, min(MAX_POINTS_PER_TASK, -(-n // (max(1, workers) * TASKS_PER_WORKER))))
+
+
+def _in_batch(points: list[Point], runner, timeout_s: float | None) -> list[dict]:
+    """:func:`_in_child` of each of ``points`` (a Dask task), their results in order."""
+    return [_in_child(p, runner, timeout_s) for p in points]
+
+
 def _serial(points, runner):
     for p in points:
         yield p, runner(p)
@@ -137,24 +161,34 @@ def _dask(points, runner, workers, scheduler, processes=True, timeout_s=None):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(functools.partial(_in_child, runner=runner,
-                                               timeout_s=timeout_s), points,
-                             key=[f"pamsim-point-{p.key}-{p.index}" for p in points],
-                             pure=False)
-        by_key = {f.key: p for f, p in zip(futures, points, strict=True)}
-        for fut in dask_completed(futures):
-            p = by_key[fut.key]
-            try:
-                yield p, fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
-                # a worker that died in the point (KilledWorker) is a crash, not a result
-                status = "crashed" if type(exc).__name__ == "KilledWorker" else "error"
-                yield p, {"status": status, "error": f"{type(exc).__name__}: {exc}"}
-            fut.release()
+        yield from _batches_on(client, dask_completed, points, runner, workers, timeout_s)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _batches_on(client, dask_completed, points, runner, workers: int, timeout_s):
+    """The points on ``client`` in tasks of :func:`points_per_task` points each, every
+    point with its result as its task ends. A task whose worker died (KilledWorker)
+    has each of its points crashed (run again on resume), one that failed otherwise
+    each in error."""
+    size = points_per_task(len(points), workers)
+    batches = [points[i:i + size] for i in range(0, len(points), size)]
+    futures = client.map(functools.partial(_in_batch, runner=runner, timeout_s=timeout_s),
+                         batches, key=[f"pamsim-points-{b[0].key}-{b[0].index}-{len(b)}"
+                                       for b in batches], pure=False)
+    by_key = {f.key: b for f, b in zip(futures, batches, strict=True)}
+    for fut in dask_completed(futures):
+        batch = by_key[fut.key]
+        try:
+            results = fut.result()
+        except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
+            # a worker that died in the task (KilledWorker) is a crash, not a result
+            status = "crashed" if type(exc).__name__ == "KilledWorker" else "error"
+            results = [{"status": status, "error": f"{type(exc).__name__}: {exc}"}] * len(batch)
+        yield from zip(batch, results, strict=True)
+        fut.release()
 
 
 def _stream(executor, points, runner, workers, scheduler, dask_processes, timeout_s):
