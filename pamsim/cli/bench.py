@@ -19,7 +19,8 @@ def run(args: argparse.Namespace) -> int:
     check_recording_enabled("the recording benchmark")
     if args.write:
         output_file(args.write, "--write", suffixes=(".md",), regular=True)
-    res = bench.run(skip_reproduce=args.skip_reproduce, params=plant_params(args))
+    res = bench.run(skip_reproduce=args.skip_reproduce, params=plant_params(args),
+                    quick=args.quick)
     if args.write:
         cmd = "pamsim bench --write " + str(args.write)
         with replacing(args.write) as tmp:  # written whole
@@ -40,5 +41,7 @@ def register(sub) -> None:
                    help="write the performance report (docs/performance.md)")
     p.add_argument("--skip-reproduce", action="store_true",
                    help="leave out the two reproduce runs (saves ~30 s)")
+    p.add_argument("--quick", action="store_true",
+                   help="leave out the 2,000-point sweeps, local and on Dask (saves ~1 min)")
     add_plant_params_arg(p)
     p.set_defaults(func=run)

@@ -49,12 +49,14 @@ TARGETS = {"controller_step_us": 20.0, "fmu_core_step_us": 2.0, "fmu_dostep_us":
            "closed_loop_rtf": 100.0, "closed_loop_vs_mujoco": 2.0, "reproduce_wall_s_2": 15.0,
            "recording_overhead_pct": 20.0, "native_loop_rtf": 250.0,
            "native_loop_vs_mujoco": 1.2, "plant_step_vs_mujoco": 1.3,
-           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3, "figures_cpu_s": 2.0}
+           "reproduce_vs_floor": 1.5, "sweep_vs_floor": 1.3, "figures_cpu_s": 2.0,
+           "sweep_2000_vs_floor": 1.1, "sweep_dask_vs_local": 1.15}
 #: Keys of the ``pamsim bench --json`` document.
 JSON_KEYS = ("controller_step_us", "fmu_core_step_us", "fmu_dostep_us", "closed_loop_rtf",
              "closed_loop_vs_mujoco", "plant_step_vs_mujoco", "native_loop_rtf",
              "native_loop_vs_mujoco", "recording_overhead_pct", "reproduce_wall_s",
-             "reproduce_vs_floor", "figures_cpu_s", "sweep_vs_floor")
+             "reproduce_vs_floor", "figures_cpu_s", "sweep_vs_floor", "sweep_2000_vs_floor",
+             "sweep_dask_vs_local")
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -139,10 +141,11 @@ def machine() -> dict[str, Any]:
             "mujoco": mujoco.__version__}
 
 
-def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
+def run(skip_reproduce: bool = False, params=None, quick: bool = False) -> dict[str, Any]:
     """Every figure; the ``--json`` document plus ``details`` and ``machine``.
 
-    ``params`` replaces the default plant in the closed-loop figure."""
+    ``params`` replaces the default plant in the closed-loop figure; ``quick`` leaves out
+    the 2,000-point sweeps (their keys None)."""
     steps = controller_step_us()
     fmu = _benchmark("bench_fmu")
     loop = closed_loop(params=params)
@@ -150,7 +153,9 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
     recording = _benchmark("bench_recording")
     plant = _benchmark("bench_plant")
     floors = _benchmark("bench_floor", native_rtf=native["native_loop_rtf"],
-                        reproduce_too=not skip_reproduce)
+                        reproduce_too=not skip_reproduce,
+                        large_points=None if quick else 2000)
+    large = floors.get("large_sweep") or {}
     rep, vs_floor = {}, floors.get("reproduce")
     if vs_floor is not None:
         one = importlib.import_module("pamsim.benchmarks.bench_floor").reproduce_run(1)
@@ -166,9 +171,12 @@ def run(skip_reproduce: bool = False, params=None) -> dict[str, Any]:
            "recording_overhead_pct": recording["recording_overhead_pct"],
            "reproduce_vs_floor": vs_floor and vs_floor["reproduce_vs_floor"],
            "figures_cpu_s": vs_floor and vs_floor["figures_cpu_s"],
-           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"]}
+           "sweep_vs_floor": floors["sweep"]["sweep_vs_floor"],
+           "sweep_2000_vs_floor": large.get("sweep_2000_vs_floor"),
+           "sweep_dask_vs_local": large.get("sweep_dask_vs_local")}
     return {**doc, "details": {"closed_loop": loop, "native_loop": native,
                                "reproduce": vs_floor, "sweep": floors["sweep"],
+                               "large_sweep": large or None,
                                "recording": recording, "plant": plant,
                                **{k: v for k, v in fmu.items() if k not in doc}},
             "machine": machine()}
@@ -228,6 +236,10 @@ def _rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     rows.append(("pamsim sweep, 200-point Monte Carlo / its floor",
                  f"{res['sweep_vs_floor']:.2f}", f"<= {T['sweep_vs_floor']:g}",
                  _verdict(res["sweep_vs_floor"], T["sweep_vs_floor"])))
+    for key, what in (("sweep_2000_vs_floor", "pamsim sweep, 2,000 points / its floor"),
+                      ("sweep_dask_vs_local", "the same on a 2-worker LocalCluster / local")):
+        if res.get(key) is not None:
+            rows.append((what, f"{res[key]:.2f}", f"<= {T[key]:g}", _verdict(res[key], T[key])))
     return rows
 
 
