@@ -495,3 +495,26 @@ def test_the_plan_counts_the_points_without_drawing_them():
     with pytest.raises(ConfigError, match="--yes"):
         check_plan(big, p)
     check_plan(big, p, yes=True)
+
+
+def test_the_design_model_is_identified_once_per_plant_and_read_back(tmp_path, monkeypatch):
+    from controllers import PAPER_MODEL
+    from pamsim.plant.params import PlantParams
+    from pamsim.sweeps import points
+
+    calls = []
+
+    def identify(kind, params):
+        calls.append(params)
+        return dataclasses.replace(PAPER_MODEL, d=20 + len(calls))
+
+    monkeypatch.setenv("PAMSIM_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(points, "design_model", identify)
+    first = points.design_model_cached("mujoco", None)
+    assert points.design_model_cached("mujoco", None) == first and len(calls) == 1
+    other = points.design_model_cached("mujoco", PlantParams(transport_delay_s=0.1))
+    assert other != first and len(calls) == 2  # another plant: identified on its own
+    for f in (tmp_path / "design").iterdir():  # a file others may write is not trusted
+        f.chmod(0o666)
+    assert points.design_model_cached("mujoco", None).d == 23 and len(calls) == 3
+    assert points.design_model_cached("mujoco", None).d == 23 and len(calls) == 3

@@ -13,6 +13,7 @@ import functools
 import hashlib
 import itertools
 import json
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -24,12 +25,16 @@ from controllers import PAPER_TS, SOPDTModel
 
 from ..errors import ConfigError
 from ..laws import gains as named_gains
+from ..outputs import replacing
 from ..paper_data import TABLE2
 from ..plant.params import PlantParams
+from ..plant.plugin import unsafe_to_load
+from ..resources import cache_dir
 from ..studies.track import design_model
 from .spec import GAIN_KEYS, MODEL_DRAW_MODES, MODEL_KEYS, Study
 
-__all__ = ["Point", "expand", "draw_table2_model", "code_version", "MAX_MODEL_TRIES"]
+__all__ = ["Point", "expand", "draw_table2_model", "code_version", "design_model_cached",
+           "MAX_MODEL_TRIES", "DESIGN_FILES"]
 
 #: Tries of the Table 2 draw before a sample is given up (a draw is kept when it is
 #: stable and has b1 + b2 > 0; with Table 2's SDs about half the draws are kept).
@@ -111,6 +116,52 @@ def code_version() -> str:
                 h.update(f"{package}/{f.relative_to(root).as_posix()}".encode())
                 h.update(f.read_bytes())
     return h.hexdigest()[:12]
+
+
+#: The sources beside :data:`CODE_FILES` that the design model depends on: the
+#: identification that fits it.
+DESIGN_FILES = {"pamsim": ("identification/*.py",)}
+
+
+def _design_key(kind: str, params: PlantParams | None) -> str:
+    """Hash of what a design model is made of: the plant (its kind and parameters), the
+    sources (:func:`code_version` and :data:`DESIGN_FILES`) and MuJoCo's version."""
+    import mujoco  # heavy: kept off the import path of pamsim
+
+    h = hashlib.sha256(f"{kind}|{code_version()}|{mujoco.__version__}|".encode())
+    fields = dataclasses.asdict(params) if params is not None else {}
+    h.update(json.dumps(fields, sort_keys=True, default=repr).encode())
+    for package, patterns in DESIGN_FILES.items():
+        root = resources.files(package)
+        for pattern in patterns:
+            for f in sorted(root.glob(pattern)):
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def design_model_cached(kind: str = "mujoco", params: PlantParams | None = None):
+    """:func:`pamsim.studies.track.design_model`, identified once for a plant and its
+    parameters and read back afterwards from the cache folder
+    (:func:`pamsim.resources.cache_dir`, ``design/<hash>.json``; the hash covers the
+    plant, the sources and MuJoCo). A cached file that is not this user's, or that
+    others may write, is not read: the model is identified again."""
+    if kind != "mujoco":
+        return design_model(kind, params)
+    path = cache_dir() / "design" / f"{_design_key(kind, params)}.json"
+    if path.is_file() and unsafe_to_load(path) is None:
+        try:
+            return SOPDTModel(**json.loads(path.read_text()))
+        except (OSError, ValueError, TypeError):
+            pass  # a damaged file: identified again, written afresh
+    model = design_model(kind, params)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o755)
+        with replacing(path) as tmp:
+            tmp.write_text(json.dumps(_model_dict(model)))
+            os.chmod(tmp, 0o644)
+    except OSError:
+        pass  # a cache that cannot be written: identified every time, as before
+    return model
 
 
 def draw_table2_model(rng: np.random.Generator, sd_scale: float = 1.0,
@@ -201,14 +252,15 @@ def expand(study: Study, nominal_model=None, base_params: PlantParams | None = N
     point shares the draw and the seed: comparisons between them are paired.
 
     ``nominal_model`` (an SOPDTModel) is the design model used where no model
-    parameter is swept; by default :func:`pamsim.studies.track.design_model` of the
-    study's plant (on ``"mujoco"`` that identifies the plant once). ``base_params``
+    parameter is swept; by default the design model of the study's plant
+    (:func:`design_model_cached`: on ``"mujoco"`` the plant is identified once for its
+    parameters and the model cached). ``base_params``
     replaces the default MuJoCo plant for every point.
     """
     need_nominal = study.model_draw is None or study.model_draw.center == "design"
     if need_nominal or any(a.group == "model" for a in study.axes):
         if nominal_model is None:
-            nominal_model = design_model(study.plant, base_params)
+            nominal_model = design_model_cached(study.plant, base_params)
         nominal = _model_dict(nominal_model)
     else:
         nominal = None
