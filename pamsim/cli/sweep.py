@@ -19,6 +19,7 @@ from ..checks import (
 from ..docblocks import read_block
 from ..errors import ConfigError
 from ..locks import LOCK_FILE, FolderLock
+from ..plotting import warmed
 from ..sweeps.cluster import DASK_LOG
 from ..sweeps.executors import EXECUTORS, read_sweep, run_study
 from ..sweeps.plan import CONFIRM_POINTS, MIN_TIMEOUT_S, TIMEOUT_FACTOR, check_plan, plan
@@ -105,7 +106,8 @@ def _run_locked(args, study, out: Path, params, size) -> int:
         _say(f"planned: {size.line()}")
         result = run_study(study, out, executor=args.executor, workers=args.workers,
                            scheduler=args.scheduler, retry_failed=args.retry_failed,
-                           progress=_say, base_params=params, timeout_s=args.timeout)
+                           progress=_say, base_params=params, timeout_s=args.timeout,
+                           last_points=warmed)  # matplotlib ready as the last points run
     command = "pamsim sweep " + " ".join(
         [str(args.spec), "--out", str(out)]
         + (["--fig-dir", str(args.fig_dir)] if args.fig_dir else [])

@@ -204,7 +204,8 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
               runner: Callable[[Point], dict] | None = None, retry_failed: bool = False,
               points: Sequence[Point] | None = None, dask_processes: bool = True,
               progress: Callable[[str], None] | None = None, bar_enabled: bool = True,
-              base_params=None, timeout_s: float | None = None) -> StudyResult:
+              base_params=None, timeout_s: float | None = None,
+              last_points: Callable[[], None] | None = None) -> StudyResult:
     """Run the points of ``study`` that ``out/points.csv`` does not have yet.
 
     Parameters
@@ -242,6 +243,10 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         A point's time limit [s] (default :func:`~.plan.point_timeout_s`): with the local
         executor, and on Dask for the points that run user code (each in a process of
         its own on its worker).
+    last_points : callable, optional
+        Called once when no more points are left to start than there are workers (the
+        last ones running): what comes after the points (the report's start) then
+        overlaps them.
 
     Returns
     -------
@@ -252,7 +257,7 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
     study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
                                             points, base_params)
     say = progress or (lambda s: None)
-    how = (executor, runner, workers, scheduler, dask_processes, timeout_s)
+    how = (executor, runner, workers, scheduler, dask_processes, timeout_s, last_points)
     done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled,
                                            say)
     return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
@@ -263,8 +268,8 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
                 say):
     """:func:`run_study`'s points run with ``out`` locked: the rows by key, the points
     still to run when it started, the distinct ones run, and the store's path. ``how``
-    is (executor, runner, workers, scheduler, dask_processes, timeout_s)."""
-    executor, runner, workers, scheduler, dask_processes, timeout_s = how
+    is (executor, runner, workers, scheduler, dask_processes, timeout_s, last_points)."""
+    executor, runner, workers, scheduler, dask_processes, timeout_s, last_points = how
     with FolderLock(out, "--out", notes=say):
         log = PointLog(Path(out) / POINTS_FILE, study.columns())
         try:
@@ -277,7 +282,7 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
                 stream = _stream(executor, unique, runner, workers, scheduler,
                                  dask_processes, timeout_s)
                 _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled,
-                        say)
+                        say, (workers, last_points))
         finally:
             log.close()
     return done, todo, unique, log.path
@@ -314,10 +319,17 @@ def _todo(log: PointLog, pts, retry_failed: bool, say):
 
 
 def _record(stream, log: PointLog, done: dict, n: int, label: str, bar_enabled: bool,
-            say) -> None:
+            say, tail: tuple = (0, None)) -> None:
+    """The rows of ``stream`` into ``log`` and ``done``; ``tail`` is (workers, a callable
+    called once when no more than that many points are left)."""
     t0 = time.perf_counter()
+    left, (workers, last_points) = n, tail
     with bar(n, label, enabled=bar_enabled, unit="point") as pbar:
         for p, result in stream:
+            left -= 1
+            if last_points is not None and left <= workers:
+                last_points()
+                last_points = None
             row = point_row(p, result)
             log.append(row)
             done[p.key] = {c: fmt_cell(row.get(c, "")) for c in log.columns}
