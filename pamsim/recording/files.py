@@ -13,7 +13,6 @@ import re
 import tempfile
 import uuid
 import warnings
-import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,7 @@ from ..errors import ConfigError, DataError, utf8
 from ..loop import RunRecord
 from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
-from .scene import log_scene
+from .scene import log_scene, model_digest
 from .series import APPLICATION_ID, SERIES, TIMELINE, log_series, rerun_module
 from .viewer import ViewerError, spawn_headless_viewer
 
@@ -135,20 +134,23 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
     return out
 
 
-#: The default blueprint of each model seen in this process (and None's, no scene).
-_BLUEPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_NO_SCENE: list = []
+#: The default blueprints built in this process, by what their camera depends on (a
+#: model's :data:`EYE_FIELDS`; None: no scene).
+_BLUEPRINTS: dict = {}
+#: The fields of an MjModel its 3D view's camera (:func:`scene_eye`) is made of.
+EYE_FIELDS = ("stat.center", "stat.extent", "body_pos", "body_quat", "body_parentid",
+              "jnt_type", "jnt_axis", "jnt_bodyid", "names")
 
 
 def _blueprint(model):
-    """The default blueprint for ``model`` (None: no scene), built once per model."""
-    if model is None:
-        if not _NO_SCENE:
-            _NO_SCENE.append(make_blueprint(scene=False))
-        return _NO_SCENE[0]
-    if model not in _BLUEPRINTS:
-        _BLUEPRINTS[model] = make_blueprint(scene=True, eye=scene_eye(model))
-    return _BLUEPRINTS[model]
+    """The default blueprint for ``model`` (None: no scene), built once per camera."""
+    key = None if model is None else model_digest(model, EYE_FIELDS)
+    if key not in _BLUEPRINTS:
+        if len(_BLUEPRINTS) >= 16:
+            _BLUEPRINTS.clear()
+        _BLUEPRINTS[key] = (make_blueprint(scene=False) if model is None else
+                            make_blueprint(scene=True, eye=scene_eye(model)))
+    return _BLUEPRINTS[key]
 
 
 #: How long rerun may take to encode a recording in memory [s] (a run of an hour

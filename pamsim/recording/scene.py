@@ -7,8 +7,8 @@ columns at :data:`SCENE_RATE_HZ`, static geometry once.
 
 from __future__ import annotations
 
+import hashlib
 import math
-import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
@@ -21,6 +21,7 @@ from ..units import DEG
 from .series import column, rerun_module, time_index, times
 
 __all__ = ["SCENE", "SCENE_RATE_HZ", "MUSCLES", "scene_stride_for", "pressure_colors",
+           "model_digest", "GEOMETRY_FIELDS",
            "log_scene", "resolve_joint"]
 
 #: Root entity of the 3D scene.
@@ -289,9 +290,28 @@ def _log_bodies(model, rp: _Replay, rec, index, bpaths, drawn, site_ids) -> list
     return written
 
 
-#: The static geometry of each model seen in this process (:func:`_geometry`), by the
-#: geoms and sites drawn: built once, logged into every recording of the model.
-_GEOMETRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: The static geometry of the models seen in this process (:func:`_geometry`), by what
+#: it is made of: built once, logged into every recording of a model like it.
+_GEOMETRY: dict = {}
+#: Most models whose geometry :data:`_GEOMETRY` keeps.
+_GEOMETRY_MAX = 16
+#: The fields of an MjModel its drawn geometry is made of.
+GEOMETRY_FIELDS = ("geom_type", "geom_size", "geom_rgba", "geom_pos", "geom_quat",
+                   "geom_bodyid", "site_pos", "site_quat", "site_size", "site_rgba",
+                   "site_bodyid", "body_parentid", "names")
+
+
+def model_digest(model, fields) -> str:
+    """Hash of the ``fields`` of an MjModel (arrays, or ``stat.center``-like paths): two
+    models with the same digest draw the same."""
+    h = hashlib.sha256()
+    for name in fields:
+        value = model
+        for part in name.split("."):
+            value = getattr(value, part)
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    return h.hexdigest()
 
 
 def _geometry(model, bpaths, drawn, site_ids) -> list[tuple[str, tuple]]:
@@ -299,10 +319,9 @@ def _geometry(model, bpaths, drawn, site_ids) -> list[tuple[str, tuple]]:
     built once per model and set of drawn geoms and sites."""
     import mujoco  # heavy: kept off the import path of pamsim
 
-    key = (tuple(drawn), tuple(site_ids))
-    cached = _GEOMETRY.setdefault(model, {})
-    if key in cached:
-        return cached[key]
+    key = (model_digest(model, GEOMETRY_FIELDS), tuple(bpaths), tuple(drawn), tuple(site_ids))
+    if key in _GEOMETRY:
+        return _GEOMETRY[key]
     rr = rerun_module()
     out = []
     for g in drawn:
@@ -321,7 +340,9 @@ def _geometry(model, bpaths, drawn, site_ids) -> list[tuple[str, tuple]]:
                                            quaternion=_xyzw(model.site_quat[x])),
                             rr.Ellipsoids3D(half_sizes=[[model.site_size[x][0]] * 3],
                                             colors=[color], fill_mode="solid"))))
-    cached[key] = out
+    while len(_GEOMETRY) >= _GEOMETRY_MAX:
+        del _GEOMETRY[next(iter(_GEOMETRY))]
+    _GEOMETRY[key] = out
     return out
 
 
