@@ -8,7 +8,9 @@ outside the data. Style, resolution and saving are :mod:`pamsim.plotting`'s.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,7 +29,8 @@ from ..plotting import (
 )
 from ..plotting import subplots as _subplots
 
-__all__ = ["plot_runs", "plot_traces", "plot_bars", "time_label", "find", "decimated",
+__all__ = ["plot_runs", "plot_traces", "plot_bars", "draw_jobs", "by_function", "figure_name",
+           "time_label", "find", "decimated",
            "envelope", "MAX_POINTS", "TRACE_BINS"]
 
 
@@ -235,3 +238,29 @@ def plot_bars(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]], str, str,
             plain_log_axis(ax)
     fig.suptitle(title)
     save(fig, path, keep=True)
+
+
+def draw_jobs(jobs: Sequence[tuple]) -> dict[str, float]:
+    """Figures ``(function, arguments, keywords)`` drawn one after the other (those of one
+    function: a figure laid out once is drawn again with the next one's data); the CPU
+    time of each [s], by its file's name."""
+    out = {}
+    for fn, args, kwargs in jobs:
+        cpu0 = time.process_time()
+        fn(*args, **kwargs)
+        out[figure_name(args)] = time.process_time() - cpu0
+    return out
+
+
+def figure_name(args) -> str:
+    """The file name of a figure job's path argument."""
+    return next(a for a in args if isinstance(a, Path)).name
+
+
+def by_function(jobs: Sequence[tuple]) -> list[tuple]:
+    """``("figures", jobs)`` tasks of figure ``jobs``, one per drawing function, in order
+    (for :func:`draw_jobs` in a worker)."""
+    groups: dict[Any, list] = {}
+    for job in jobs:
+        groups.setdefault(job[0], []).append(job)
+    return [("figures", group) for group in groups.values()]

@@ -52,7 +52,7 @@ from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from ..workers import WorkerLost, WorkerPool
 from . import beyond, validate, variants
-from .figures import decimated, plot_bars, plot_traces
+from .figures import by_function, decimated, draw_jobs, figure_name, plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
@@ -140,33 +140,9 @@ def _cell(args: tuple[int, TrackSpec]) -> tuple[float, dict]:
                            "engine": rec.meta.get("engine", "python")}
 
 
-def _figures(jobs: list[tuple]) -> dict[str, float]:
-    """Worker: figures drawn one after the other (those of one function: a figure laid
-    out once is drawn again with the next one's data); the CPU time of each [s], by its
-    file's name."""
-    out = {}
-    for fn, args, kwargs in jobs:
-        cpu0 = time.process_time()
-        fn(*args, **kwargs)
-        out[_figure_name(args)] = time.process_time() - cpu0
-    return out
-
-
-def _figure_name(args) -> str:
-    return next(a for a in args if isinstance(a, Path)).name
-
-
-def _by_function(jobs: list[tuple]) -> list[tuple]:
-    """``("figures", jobs)`` tasks of ``jobs``, one per drawing function, in order."""
-    groups: dict[Any, list] = {}
-    for job in jobs:
-        groups.setdefault(job[0], []).append(job)
-    return [("figures", group) for group in groups.values()]
-
-
 def _task(task: tuple) -> Any:
     """Worker: one experiment (run and fit), one run (:func:`_run`), one validation cell,
-    the authority of one load, or figures (:func:`_figures`)."""
+    the authority of one load, or figures (:func:`~.figures.draw_jobs`)."""
     kind, arg = task
     if kind == "experiment":
         return run_experiment(*arg)
@@ -176,7 +152,7 @@ def _task(task: tuple) -> Any:
         return _cell(arg)
     if kind == "authority":
         return _authority(*arg)
-    return _figures(arg)
+    return draw_jobs(arg)
 
 
 def _task_name(task: tuple) -> str:
@@ -193,7 +169,7 @@ def _task_name(task: tuple) -> str:
         cell = validate.CELLS[arg[0]]
         return (f"the validation cell {cell.scenario}, {cell.load_kg:g} kg, "
                 f"{cell.controller}")
-    return "the figure " + ", ".join(_figure_name(args) for _, args, _ in arg)
+    return "the figure " + ", ".join(figure_name(args) for _, args, _ in arg)
 
 
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
@@ -305,7 +281,7 @@ class _Pipeline:
                self._ran(task, out.value) if kind == "run" else
                self._authority(arg[0], out.value) if kind == "authority" else
                self._cell_done(arg[0], out.value) if kind == "cell" else
-               self._drawn(out.value))
+               self.figure_cpu.update(out.value) or [])  # figures: what each cost
         self.tasks += new
         return new
 
@@ -318,17 +294,13 @@ class _Pipeline:
             new += [("run", (spec, self.rerun)) for _, spec in self.plan]
             new += self._cells(res.fit.model)
         if len(self.experiments) == len(paper_experiments()):
-            new += _by_function([(plot_fits, (self.identification(),
+            new += by_function([(plot_fits, (self.identification(),
                                               self.img / FIGURES["fig2"]), {})])
         return new
 
     def identification(self):
         """The Table 2 analogue, the experiments in their own order."""
         return report_from_fits(self.experiments[e.name] for e in paper_experiments())
-
-    def _drawn(self, cpu: dict[str, float]) -> list:
-        self.figure_cpu.update(cpu)
-        return []
 
     def _authority(self, load: float, value) -> list:
         self.auth[load], self.walls[load] = value[0], value[1:]
@@ -350,7 +322,7 @@ class _Pipeline:
             if group not in self.drawn and all(self._complete(r) for r in roles):
                 self.drawn.add(group)
                 rows, cols = _collect(self.results(roles))
-                new += _by_function(_figure_jobs(group, rows, cols, self.warm_s, self.img,
+                new += by_function(_figure_jobs(group, rows, cols, self.warm_s, self.img,
                                                  self.warmup_cycles))
         return new + self._validation()
 
@@ -379,7 +351,7 @@ class _Pipeline:
             return []
         self.val_doc = validate.document([validate.cell_row(c, rmste[i]) for i, c in
                                           enumerate(validate.CELLS)], self.val_model)
-        return _by_function([(validate.plot, (self.val_doc, self.img / validate.FIGURE), {})])
+        return by_function([(validate.plot, (self.val_doc, self.img / validate.FIGURE), {})])
 
     def validation_runs(self) -> list[dict[str, Any]]:
         """The validation's own runs (not the report's), as :func:`_runs` lists them."""
@@ -471,12 +443,10 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
         ``rmste_cycles_deg``. ``runs`` lists every run made (identification, tracking,
         authority, and the validation's cells that no tracking run made already) with
         its ``sim_s`` [s], ``wall_s`` [s] and ``engine``; ``sim_s`` is their sum and
-        ``wall_s`` the whole command's [s]; ``figures`` lists every figure drawn
-        (``name``, its file; ``key``; ``cpu_s``, the CPU time of its drawing [s]).
-        results.json adds ``variant_rows`` (the
+        ``wall_s`` the whole command's [s]; ``figures`` each figure's file ``name`` and
+        the ``cpu_s`` of its drawing [s]. results.json adds ``variant_rows`` (the
         printed law, DSMC with its observer), the retuned runs and the validation
-        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` and ``figures``
-        (machine-dependent).
+        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` and ``figures``.
     """
     with FolderLock(out_dir, "--out"):  # one reproduction into a folder at a time
         return _reproduce(Path(out_dir), workers, cycles, warmup_cycles, rerun_dir, progress,
@@ -502,10 +472,9 @@ def _reproduce(out_dir: Path, workers: int, cycles: int, warmup_cycles: int, rer
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
-    doc = _write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs)
-    names = {name: key for key, name in {**FIGURES, "figval": validate.FIGURE}.items()}
-    return {**doc, "figures": [{"name": name, "key": names.get(name), "cpu_s": cpu}
-                               for name, cpu in sorted(pipe.figure_cpu.items())]}
+    figures = [{"name": n, "cpu_s": cpu} for n, cpu in sorted(pipe.figure_cpu.items())]
+    return {**_write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs),
+            "figures": figures}
 
 
 def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict[str, Any]:

@@ -244,22 +244,19 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         executor, and on Dask for the points that run user code (each in a process of
         its own on its worker).
     last_points : callable, optional
-        Called once when no more points are left to start than there are workers (the
-        last ones running): what comes after the points (the report's start) then
-        overlaps them.
+        Called once as the last points run (no more left than workers): the report's
+        start overlaps them.
 
     Returns
     -------
     StudyResult
-        The rows of the study's points in point order, and how many were run and
-        reused.
+        The rows of the study's points in point order, how many were run and reused.
     """
     study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
                                             points, base_params)
     say = progress or (lambda s: None)
     how = (executor, runner, workers, scheduler, dask_processes, timeout_s, last_points)
-    done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled,
-                                           say)
+    done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled, say)
     return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
                        skipped=len(pts) - len(todo), path=path)
 
