@@ -25,7 +25,7 @@ from ..errors import ConfigError, DataError, utf8
 from ..loop import RunRecord
 from ..outputs import replacing
 from .blueprint import make_blueprint, scene_eye
-from .scene import log_scene
+from .scene import log_scene, model_digest
 from .series import APPLICATION_ID, SERIES, TIMELINE, log_series, rerun_module
 from .viewer import ViewerError, spawn_headless_viewer
 
@@ -126,13 +126,31 @@ def log_run(record: RunRecord, *, rec=None, path: str | Path | None = None,
         raise ConfigError("log_run needs rec=, path= or spawn=True")
     check_recording_enabled(f"the recording {str(out)!r}" if out else "the recording")
     rid = recording_id or str(uuid.uuid4())
-    bp = make_blueprint(scene=model is not None,
-                        eye=scene_eye(model) if model is not None else None)
+    bp = _blueprint(model)
     if out is not None:
         _save(out, record, model, label, scene_stride, rid, bp)
     if spawn:
         _stream_to_viewer(record, model, label, scene_stride, rid, bp)
     return out
+
+
+#: The default blueprints built in this process, by what their camera depends on (a
+#: model's :data:`EYE_FIELDS`; None: no scene).
+_BLUEPRINTS: dict = {}
+#: The fields of an MjModel its 3D view's camera (:func:`scene_eye`) is made of.
+EYE_FIELDS = ("stat.center", "stat.extent", "body_pos", "body_quat", "body_parentid",
+              "jnt_type", "jnt_axis", "jnt_bodyid", "names")
+
+
+def _blueprint(model):
+    """The default blueprint for ``model`` (None: no scene), built once per camera."""
+    key = None if model is None else model_digest(model, EYE_FIELDS)
+    if key not in _BLUEPRINTS:
+        if len(_BLUEPRINTS) >= 16:
+            _BLUEPRINTS.clear()
+        _BLUEPRINTS[key] = (make_blueprint(scene=False) if model is None else
+                            make_blueprint(scene=True, eye=scene_eye(model)))
+    return _BLUEPRINTS[key]
 
 
 #: How long rerun may take to encode a recording in memory [s] (a run of an hour

@@ -7,6 +7,7 @@ columns at :data:`SCENE_RATE_HZ`, static geometry once.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from ..units import DEG
 from .series import column, rerun_module, time_index, times
 
 __all__ = ["SCENE", "SCENE_RATE_HZ", "MUSCLES", "scene_stride_for", "pressure_colors",
+           "model_digest", "GEOMETRY_FIELDS",
            "log_scene", "resolve_joint"]
 
 #: Root entity of the 3D scene.
@@ -288,30 +290,68 @@ def _log_bodies(model, rp: _Replay, rec, index, bpaths, drawn, site_ids) -> list
     return written
 
 
-def _log_geometry(model, rec, bpaths, drawn, site_ids) -> list[str]:
-    """Geoms and sites in their bodies' frames, once (static)."""
+#: The static geometry of the models seen in this process (:func:`_geometry`), by what
+#: it is made of: built once, logged into every recording of a model like it.
+_GEOMETRY: dict = {}
+#: Most models whose geometry :data:`_GEOMETRY` keeps.
+_GEOMETRY_MAX = 16
+#: The fields of an MjModel its drawn geometry is made of.
+GEOMETRY_FIELDS = ("geom_type", "geom_size", "geom_rgba", "geom_pos", "geom_quat",
+                   "geom_bodyid", "site_pos", "site_quat", "site_size", "site_rgba",
+                   "site_bodyid", "body_parentid", "names")
+
+
+def model_digest(model, fields) -> str:
+    """Hash of the ``fields`` of an MjModel (arrays, or ``stat.center``-like paths): two
+    models with the same digest draw the same."""
+    h = hashlib.sha256()
+    for name in fields:
+        value = model
+        for part in name.split("."):
+            value = getattr(value, part)
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    return h.hexdigest()
+
+
+def _geometry(model, bpaths, drawn, site_ids) -> list[tuple[str, tuple]]:
+    """Geoms and sites in their bodies' frames: ``(entity path, archetypes)`` each,
+    built once per model and set of drawn geoms and sites."""
     import mujoco  # heavy: kept off the import path of pamsim
 
+    key = (model_digest(model, GEOMETRY_FIELDS), tuple(bpaths), tuple(drawn), tuple(site_ids))
+    if key in _GEOMETRY:
+        return _GEOMETRY[key]
     rr = rerun_module()
-    written = []
+    out = []
     for g in drawn:
         shape = _shape(model, g)
         if shape is None:
             continue
         gpath = (f"{bpaths[model.geom_bodyid[g]]}/"
                  f"{_name(model, mujoco.mjtObj.mjOBJ_GEOM, g, 'geom')}")
-        rec.log(gpath, rr.Transform3D(translation=model.geom_pos[g],
-                                      quaternion=_xyzw(model.geom_quat[g])), shape, static=True)
-        written.append(gpath)
+        out.append((gpath, (rr.Transform3D(translation=model.geom_pos[g],
+                                           quaternion=_xyzw(model.geom_quat[g])), shape)))
     for x in site_ids:
         spath = (f"{bpaths[model.site_bodyid[x]]}/"
                  f"{_name(model, mujoco.mjtObj.mjOBJ_SITE, x, 'site')}")
         color = np.rint(np.clip(model.site_rgba[x], 0, 1) * 255).astype(np.uint8)
-        rec.log(spath, rr.Transform3D(translation=model.site_pos[x],
-                                      quaternion=_xyzw(model.site_quat[x])),
-                rr.Ellipsoids3D(half_sizes=[[model.site_size[x][0]] * 3], colors=[color],
-                                fill_mode="solid"), static=True)
-        written.append(spath)
+        out.append((spath, (rr.Transform3D(translation=model.site_pos[x],
+                                           quaternion=_xyzw(model.site_quat[x])),
+                            rr.Ellipsoids3D(half_sizes=[[model.site_size[x][0]] * 3],
+                                            colors=[color], fill_mode="solid"))))
+    while len(_GEOMETRY) >= _GEOMETRY_MAX:
+        del _GEOMETRY[next(iter(_GEOMETRY))]
+    _GEOMETRY[key] = out
+    return out
+
+
+def _log_geometry(model, rec, bpaths, drawn, site_ids) -> list[str]:
+    """Geoms and sites in their bodies' frames, once (static)."""
+    written = []
+    for path, archetypes in _geometry(model, bpaths, drawn, site_ids):
+        rec.log(path, *archetypes, static=True)
+        written.append(path)
     return written
 
 

@@ -45,13 +45,14 @@ from ..metrics import cycle_rmste, learning_summary
 from ..outputs import replacing
 from ..plant.authority import authority, authority_sim_s
 from ..plant.factory import PlantFactory
+from ..plotting import warmed
 from ..progress import bar
 from ..recording.files import log_run, recording_path
 from ..resources import data_file
 from ..trajectories import DEFAULT_CYCLES, SCENARIOS, scenario
 from ..workers import WorkerLost, WorkerPool
 from . import beyond, validate, variants
-from .figures import decimated, plot_bars, plot_traces
+from .figures import by_function, decimated, draw_jobs, figure_name, plot_bars, plot_traces
 from .report import GAITS, SINES, paper_row, results_markdown
 from .track import DEFAULT_WARMUP_CYCLES, LOADS_KG, TrackSpec, track
 
@@ -63,7 +64,7 @@ DEFAULT_WORKERS = 2
 #: The plants of a worker's last runs, reused by its next ones on the same plant.
 _PLANTS: dict = {}
 #: Keys of the ``pamsim reproduce --json`` document (a contract).
-JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs")
+JSON_KEYS = ("identification", "rows", "beyond_rows", "wall_s", "sim_s", "runs", "figures")
 
 #: Figure keys and file names, after the paper's figures they stand for.
 FIGURES = {"fig2": "fig2_identification.png", "fig4": "fig4_sines_noload.png",
@@ -141,7 +142,7 @@ def _cell(args: tuple[int, TrackSpec]) -> tuple[float, dict]:
 
 def _task(task: tuple) -> Any:
     """Worker: one experiment (run and fit), one run (:func:`_run`), one validation cell,
-    the authority of one load, or one figure."""
+    the authority of one load, or figures (:func:`~.figures.draw_jobs`)."""
     kind, arg = task
     if kind == "experiment":
         return run_experiment(*arg)
@@ -151,8 +152,7 @@ def _task(task: tuple) -> Any:
         return _cell(arg)
     if kind == "authority":
         return _authority(*arg)
-    fn, args, kwargs = arg
-    return fn(*args, **kwargs)
+    return draw_jobs(arg)
 
 
 def _task_name(task: tuple) -> str:
@@ -169,7 +169,7 @@ def _task_name(task: tuple) -> str:
         cell = validate.CELLS[arg[0]]
         return (f"the validation cell {cell.scenario}, {cell.load_kg:g} kg, "
                 f"{cell.controller}")
-    return f"the figure {next(a for a in arg[1] if isinstance(a, Path)).name}"
+    return "the figure " + ", ".join(figure_name(args) for _, args, _ in arg)
 
 
 def _specs(model, cycles: int, warmup_cycles: int, params) -> list[tuple[str, TrackSpec]]:
@@ -267,6 +267,7 @@ class _Pipeline:
         self.cells: dict[int, int | None] = {}  # validation cell -> the plan run it reuses
         self.cell_out: dict[int, tuple] = {}  # validation cell -> its own (rmste, ran)
         self.val_doc: dict | None = None
+        self.figure_cpu: dict[str, float] = {}  # figure file -> its drawing's CPU time [s]
 
     def more(self, i: int, out) -> list:
         """The tasks that the end of task ``i`` starts; its failure raised here."""
@@ -279,7 +280,8 @@ class _Pipeline:
         new = (self._experiment(out.value) if kind == "experiment" else
                self._ran(task, out.value) if kind == "run" else
                self._authority(arg[0], out.value) if kind == "authority" else
-               self._cell_done(arg[0], out.value) if kind == "cell" else [])
+               self._cell_done(arg[0], out.value) if kind == "cell" else
+               self.figure_cpu.update(out.value) or [])  # figures: what each cost
         self.tasks += new
         return new
 
@@ -292,8 +294,8 @@ class _Pipeline:
             new += [("run", (spec, self.rerun)) for _, spec in self.plan]
             new += self._cells(res.fit.model)
         if len(self.experiments) == len(paper_experiments()):
-            new.append(("figure", (plot_fits, (self.identification(), self.img / FIGURES["fig2"]),
-                                   {})))
+            new += by_function([(plot_fits, (self.identification(),
+                                              self.img / FIGURES["fig2"]), {})])
         return new
 
     def identification(self):
@@ -320,8 +322,8 @@ class _Pipeline:
             if group not in self.drawn and all(self._complete(r) for r in roles):
                 self.drawn.add(group)
                 rows, cols = _collect(self.results(roles))
-                new += [("figure", job) for job in _figure_jobs(
-                    group, rows, cols, self.warm_s, self.img, self.warmup_cycles)]
+                new += by_function(_figure_jobs(group, rows, cols, self.warm_s, self.img,
+                                                 self.warmup_cycles))
         return new + self._validation()
 
     def _cells(self, model) -> list:
@@ -349,7 +351,7 @@ class _Pipeline:
             return []
         self.val_doc = validate.document([validate.cell_row(c, rmste[i]) for i, c in
                                           enumerate(validate.CELLS)], self.val_model)
-        return [("figure", (validate.plot, (self.val_doc, self.img / validate.FIGURE), {}))]
+        return by_function([(validate.plot, (self.val_doc, self.img / validate.FIGURE), {})])
 
     def validation_runs(self) -> list[dict[str, Any]]:
         """The validation's own runs (not the report's), as :func:`_runs` lists them."""
@@ -375,6 +377,7 @@ def _run_all(specs_of, params, workers: int, rerun_dir, progress: bool, img: Pat
     processes that end with the command (Ctrl-C, SIGTERM); a task whose worker dies is
     one line naming it."""
     native_library()  # built (and said) once here, before the workers fork
+    warmed()  # matplotlib imported once here too, not by each worker
     n_runs = len(specs_of(None))
     with WorkerPool(max(1, workers)) as pool, bar(n_runs, "reproduce", enabled=progress) as pbar:
         pipe = _Pipeline(specs_of, params, rerun_dir, img, warm_s, warmup_cycles, pbar)
@@ -440,9 +443,10 @@ def reproduce(out_dir, *, workers: int = DEFAULT_WORKERS, cycles: int = DEFAULT_
         ``rmste_cycles_deg``. ``runs`` lists every run made (identification, tracking,
         authority, and the validation's cells that no tracking run made already) with
         its ``sim_s`` [s], ``wall_s`` [s] and ``engine``; ``sim_s`` is their sum and
-        ``wall_s`` the whole command's [s]. results.json adds ``variant_rows`` (the
+        ``wall_s`` the whole command's [s]; ``figures`` each figure's file ``name`` and
+        the ``cpu_s`` of its drawing [s]. results.json adds ``variant_rows`` (the
         printed law, DSMC with its observer), the retuned runs and the validation
-        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` (machine-dependent).
+        (:mod:`pamsim.studies.validate`), and leaves out ``runs`` and ``figures``.
     """
     with FolderLock(out_dir, "--out"):  # one reproduction into a folder at a time
         return _reproduce(Path(out_dir), workers, cycles, warmup_cycles, rerun_dir, progress,
@@ -468,7 +472,9 @@ def _reproduce(out_dir: Path, workers: int, cycles: int, warmup_cycles: int, rer
     wall = time.perf_counter() - wall0
     meta = {"command": command, "version": __version__, "wall_s": wall, "workers": workers,
             "cycles": cycles, "warmup_cycles": warmup_cycles}
-    return _write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs)
+    figures = [{"name": n, "cpu_s": cpu} for n, cpu in sorted(pipe.figure_cpu.items())]
+    return {**_write(out_dir, ident, rows, tuned, meta, auth, pipe.val_doc, runs),
+            "figures": figures}
 
 
 def _write(out_dir: Path, ident, rows, tuned, meta, auth, val_doc, runs) -> dict[str, Any]:

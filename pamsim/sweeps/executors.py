@@ -93,6 +93,30 @@ def _in_child(point: Point, runner, timeout_s: float | None) -> dict:
     return {"status": "error", "error": "its process gave no result"}
 
 
+#: Tasks per Dask worker a study's points are cut into (at least): enough for the workers
+#: to share the last ones out, few enough that a task's own cost is spread over many
+#: points.
+TASKS_PER_WORKER = 4
+#: Most points of one Dask task.
+MAX_POINTS_PER_TASK = 25
+
+
+def points_per_task(n: int, workers: int) -> int:
+    """Points of each Dask task for ``n`` points on ``workers`` workers: one task costs
+    the scheduler, the network and the serialisation of its arguments and result
+    (milliseconds), a point a few tens of them, so points go to the workers in batches.
+
+    >>> points_per_task(2000, 2), points_per_task(6, 2), points_per_task(100, 2)
+    (25, 1, 13)
+    """
+    return max(1, min(MAX_POINTS_PER_TASK, -(-n // (max(1, workers) * TASKS_PER_WORKER))))
+
+
+def _in_batch(points: list[Point], runner, timeout_s: float | None) -> list[dict]:
+    """:func:`_in_child` of each of ``points`` (a Dask task), their results in order."""
+    return [_in_child(p, runner, timeout_s) for p in points]
+
+
 def _serial(points, runner):
     for p in points:
         yield p, runner(p)
@@ -137,24 +161,34 @@ def _dask(points, runner, workers, scheduler, processes=True, timeout_s=None):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(functools.partial(_in_child, runner=runner,
-                                               timeout_s=timeout_s), points,
-                             key=[f"pamsim-point-{p.key}-{p.index}" for p in points],
-                             pure=False)
-        by_key = {f.key: p for f, p in zip(futures, points, strict=True)}
-        for fut in dask_completed(futures):
-            p = by_key[fut.key]
-            try:
-                yield p, fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
-                # a worker that died in the point (KilledWorker) is a crash, not a result
-                status = "crashed" if type(exc).__name__ == "KilledWorker" else "error"
-                yield p, {"status": status, "error": f"{type(exc).__name__}: {exc}"}
-            fut.release()
+        yield from _batches_on(client, dask_completed, points, runner, workers, timeout_s)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _batches_on(client, dask_completed, points, runner, workers: int, timeout_s):
+    """The points on ``client`` in tasks of :func:`points_per_task` points each, every
+    point with its result as its task ends. A task whose worker died (KilledWorker)
+    has each of its points crashed (run again on resume), one that failed otherwise
+    each in error."""
+    size = points_per_task(len(points), workers)
+    batches = [points[i:i + size] for i in range(0, len(points), size)]
+    futures = client.map(functools.partial(_in_batch, runner=runner, timeout_s=timeout_s),
+                         batches, key=[f"pamsim-points-{b[0].key}-{b[0].index}-{len(b)}"
+                                       for b in batches], pure=False)
+    by_key = {f.key: b for f, b in zip(futures, batches, strict=True)}
+    for fut in dask_completed(futures):
+        batch = by_key[fut.key]
+        try:
+            results = fut.result()
+        except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
+            # a worker that died in the task (KilledWorker) is a crash, not a result
+            status = "crashed" if type(exc).__name__ == "KilledWorker" else "error"
+            results = [{"status": status, "error": f"{type(exc).__name__}: {exc}"}] * len(batch)
+        yield from zip(batch, results, strict=True)
+        fut.release()
 
 
 def _stream(executor, points, runner, workers, scheduler, dask_processes, timeout_s):
@@ -170,7 +204,8 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
               runner: Callable[[Point], dict] | None = None, retry_failed: bool = False,
               points: Sequence[Point] | None = None, dask_processes: bool = True,
               progress: Callable[[str], None] | None = None, bar_enabled: bool = True,
-              base_params=None, timeout_s: float | None = None) -> StudyResult:
+              base_params=None, timeout_s: float | None = None,
+              last_points: Callable[[], None] | None = None) -> StudyResult:
     """Run the points of ``study`` that ``out/points.csv`` does not have yet.
 
     Parameters
@@ -208,19 +243,20 @@ def run_study(study: Study | str | Path, out, *, executor: str = "local",
         A point's time limit [s] (default :func:`~.plan.point_timeout_s`): with the local
         executor, and on Dask for the points that run user code (each in a process of
         its own on its worker).
+    last_points : callable, optional
+        Called once as the last points run (no more left than workers): the report's
+        start overlaps them.
 
     Returns
     -------
     StudyResult
-        The rows of the study's points in point order, and how many were run and
-        reused.
+        The rows of the study's points in point order, how many were run and reused.
     """
     study, workers, runner, pts = _prepared(study, executor, workers, scheduler, runner,
                                             points, base_params)
     say = progress or (lambda s: None)
-    how = (executor, runner, workers, scheduler, dask_processes, timeout_s)
-    done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled,
-                                           say)
+    how = (executor, runner, workers, scheduler, dask_processes, timeout_s, last_points)
+    done, todo, unique, path = _run_locked(study, out, pts, how, retry_failed, bar_enabled, say)
     return StudyResult(rows=rows_in_order(pts, done)[0], computed=len(unique),
                        skipped=len(pts) - len(todo), path=path)
 
@@ -229,8 +265,8 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
                 say):
     """:func:`run_study`'s points run with ``out`` locked: the rows by key, the points
     still to run when it started, the distinct ones run, and the store's path. ``how``
-    is (executor, runner, workers, scheduler, dask_processes, timeout_s)."""
-    executor, runner, workers, scheduler, dask_processes, timeout_s = how
+    is (executor, runner, workers, scheduler, dask_processes, timeout_s, last_points)."""
+    executor, runner, workers, scheduler, dask_processes, timeout_s, last_points = how
     with FolderLock(out, "--out", notes=say):
         log = PointLog(Path(out) / POINTS_FILE, study.columns())
         try:
@@ -243,7 +279,7 @@ def _run_locked(study: Study, out, pts, how: tuple, retry_failed: bool, bar_enab
                 stream = _stream(executor, unique, runner, workers, scheduler,
                                  dask_processes, timeout_s)
                 _record(stream, log, done, len(unique), f"sweep {study.name}", bar_enabled,
-                        say)
+                        say, (workers, last_points))
         finally:
             log.close()
     return done, todo, unique, log.path
@@ -280,10 +316,17 @@ def _todo(log: PointLog, pts, retry_failed: bool, say):
 
 
 def _record(stream, log: PointLog, done: dict, n: int, label: str, bar_enabled: bool,
-            say) -> None:
+            say, tail: tuple = (0, None)) -> None:
+    """The rows of ``stream`` into ``log`` and ``done``; ``tail`` is (workers, a callable
+    called once when no more than that many points are left)."""
     t0 = time.perf_counter()
+    left, (workers, last_points) = n, tail
     with bar(n, label, enabled=bar_enabled, unit="point") as pbar:
         for p, result in stream:
+            left -= 1
+            if last_points is not None and left <= workers:
+                last_points()
+                last_points = None
             row = point_row(p, result)
             log.append(row)
             done[p.key] = {c: fmt_cell(row.get(c, "")) for c in log.columns}
