@@ -12,14 +12,13 @@ can be built here); the exported symbols are checked against the FMI function li
 from __future__ import annotations
 
 import ctypes
-import os
 import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..plant.plugin import find_compiler as _find_compiler
 from .description import (
     HEADERS,
     SOURCES,
@@ -66,18 +65,9 @@ def exported_functions(fmi_version: int) -> list[str]:
 
 
 def find_compiler() -> str:
-    """The system C compiler: $CC when it is set (ConfigError if it is not found: it is
-    never silently replaced), else cc, gcc or clang, the first found."""
-    cc = os.environ.get("CC", "").strip()
-    if cc:
-        if shutil.which(cc.split()[0]):
-            return cc.split()[0]
-        raise ConfigError(f"$CC is {cc!r}, and no such compiler is found (PATH); install it, "
-                          f"fix CC, or unset it to use cc, gcc or clang")
-    for name in ("cc", "gcc", "clang"):
-        if shutil.which(name):
-            return name
-    raise FMUBuildError("no C compiler found (tried $CC, cc, gcc, clang)")
+    """The system C compiler (:func:`pamsim.plant.plugin.find_compiler`), FMUBuildError
+    when there is none."""
+    return _find_compiler(FMUBuildError)
 
 
 def compile_jobs(jobs, log: list | None = None) -> None:

@@ -102,9 +102,10 @@ def _mujoco():
     return mujoco, root, (libs[-1] if libs else None), include
 
 
-def find_compiler() -> str:
+def find_compiler(error: type[Exception] = PluginError) -> str:
     """The system C compiler: $CC when it is set (ConfigError if it is not found: it is
-    never silently replaced), else cc, gcc or clang, the first found."""
+    never silently replaced), else cc, gcc or clang, the first found; ``error`` when
+    there is none."""
     cc = os.environ.get("CC", "").strip()
     if cc:
         if shutil.which(cc.split()[0]):
@@ -114,7 +115,7 @@ def find_compiler() -> str:
     for name in ("cc", "gcc", "clang"):
         if shutil.which(name):
             return name
-    raise PluginError("no C compiler found (tried $CC, cc, gcc, clang)")
+    raise error("no C compiler found (tried $CC, cc, gcc, clang)")
 
 
 def plugin_source_digest() -> str:
