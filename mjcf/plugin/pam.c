@@ -312,8 +312,10 @@ static void muscle_destroy(mjData *d, int instance)
 
 static void muscle_copy(mjData *dest, const mjModel *m, const mjData *src, int instance)
 {
-    muscle_instance *mi = (muscle_instance *)calloc(1, sizeof(*mi));
+    /* the instance's derived constants; dest keeps its own block when it has one */
+    muscle_instance *mi = (muscle_instance *)dest->plugin_data[instance];
     (void)m;
+    if (mi == NULL) mi = (muscle_instance *)calloc(1, sizeof(*mi));
     if (mi != NULL && src->plugin_data[instance]) {
         memcpy(mi, (const void *)src->plugin_data[instance], sizeof(*mi));
     }
@@ -479,8 +481,10 @@ static int joint_init(const mjModel *m, mjData *d, int instance)
 
 static void joint_copy(mjData *dest, const mjModel *m, const mjData *src, int instance)
 {
-    joint_instance *ji = (joint_instance *)calloc(1, sizeof(*ji));
+    /* the instance's derived constants; dest keeps its own block when it has one */
+    joint_instance *ji = (joint_instance *)dest->plugin_data[instance];
     (void)m;
+    if (ji == NULL) ji = (joint_instance *)calloc(1, sizeof(*ji));
     if (ji != NULL && src->plugin_data[instance]) {
         memcpy(ji, (const void *)src->plugin_data[instance], sizeof(*ji));
     }
