@@ -243,7 +243,13 @@ def plugin_library() -> Path:
     with open(target.parent / ".build-lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
         if not target.is_file():  # another process may have built it meanwhile
-            build_plugin(target)
+            try:
+                build_plugin(target)
+            except PluginError as exc:
+                raise PluginError(f"pamsim's MuJoCo plugin (the rig's physics) is not built "
+                                  f"for this MuJoCo and cannot be built here: {exc}; install "
+                                  f"a C compiler, or pamsim from a wheel, which carries it"
+                                  ) from None
             notice(f"built pamsim's MuJoCo plugin into {target} (once for these sources and "
                    f"this MuJoCo)", PluginBuilt, stacklevel=2)
     return _cached(target)
