@@ -143,6 +143,18 @@ static int non_negative(const char *key, double v)
     return 0;
 }
 
+/* An instance's block of derived constants copied into an mjData copy: the
+ * destination keeps its own block when it has one (made by its init). */
+static void copy_block(mjData *dest, const mjData *src, int instance, size_t size)
+{
+    void *block = (void *)dest->plugin_data[instance];
+    if (block == NULL) block = calloc(1, size);
+    if (block != NULL && src->plugin_data[instance]) {
+        memcpy(block, (const void *)src->plugin_data[instance], size);
+    }
+    dest->plugin_data[instance] = (uintptr_t)block;
+}
+
 /* ---------------------------------------------------------------- muscles -- */
 
 typedef struct {
@@ -312,14 +324,8 @@ static void muscle_destroy(mjData *d, int instance)
 
 static void muscle_copy(mjData *dest, const mjModel *m, const mjData *src, int instance)
 {
-    /* the instance's derived constants; dest keeps its own block when it has one */
-    muscle_instance *mi = (muscle_instance *)dest->plugin_data[instance];
     (void)m;
-    if (mi == NULL) mi = (muscle_instance *)calloc(1, sizeof(*mi));
-    if (mi != NULL && src->plugin_data[instance]) {
-        memcpy(mi, (const void *)src->plugin_data[instance], sizeof(*mi));
-    }
-    dest->plugin_data[instance] = (uintptr_t)mi;
+    copy_block(dest, src, instance, sizeof(muscle_instance));
 }
 
 static void muscle_reset(const mjModel *m, mjtNum *plugin_state, void *plugin_data,
@@ -481,14 +487,8 @@ static int joint_init(const mjModel *m, mjData *d, int instance)
 
 static void joint_copy(mjData *dest, const mjModel *m, const mjData *src, int instance)
 {
-    /* the instance's derived constants; dest keeps its own block when it has one */
-    joint_instance *ji = (joint_instance *)dest->plugin_data[instance];
     (void)m;
-    if (ji == NULL) ji = (joint_instance *)calloc(1, sizeof(*ji));
-    if (ji != NULL && src->plugin_data[instance]) {
-        memcpy(ji, (const void *)src->plugin_data[instance], sizeof(*ji));
-    }
-    dest->plugin_data[instance] = (uintptr_t)ji;
+    copy_block(dest, src, instance, sizeof(joint_instance));
 }
 
 static void joint_reset(const mjModel *m, mjtNum *plugin_state, void *plugin_data,
