@@ -316,7 +316,8 @@ static int muscle_init(const mjModel *m, mjData *d, int instance)
     return 0;
 }
 
-static void muscle_destroy(mjData *d, int instance)
+/* an instance's block of derived constants freed with its mjData (both plugins) */
+static void free_block(mjData *d, int instance)
 {
     free((void *)d->plugin_data[instance]);
     d->plugin_data[instance] = 0;
@@ -367,36 +368,40 @@ static void muscle_act_dot(const mjModel *m, mjData *d, int instance)
     }
 }
 
-/* the tension of muscle i of the instance now; z_new receives the slip elements */
-static double muscle_tension(const mjModel *m, const mjData *d, const muscle_instance *mi,
-                             int i, const mjtNum *state, mjtNum *z_new, double *y_out)
+/* the slip elements of muscle i of the instance at its length now: their sum w_i z_i;
+ * z_new receives the elements, *y_out the length */
+static double slip_now(const mjModel *m, const mjData *d, const muscle_instance *mi, int i,
+                       const mjtNum *state, mjtNum *z_new, double *y_out)
 {
     const pamsim_muscle_law *law = &mi->law;
-    int id = mi->act[i];
     const mjtNum *s = state + i * muscle_state_size(law);
-    double y = muscle_length(m, d, law, id);
-    double p = d->act[m->actuator_actadr[id]];
+    double y = muscle_length(m, d, law, mi->act[i]);
     double dy = s[law->n_slip + 1] != 0.0 ? y - s[law->n_slip] : 0.0;
-    double wz = slip(law, s, dy, z_new);
-    double t = pamsim_tondu_tension(law, y, p) + law->slip_per_pa * p * wz
-               + law->b_per_pa * p * d->actuator_velocity[id];
     *y_out = y;
-    return t > 0.0 ? t : 0.0;
+    return slip(law, s, dy, z_new);
 }
 
 static void muscle_compute(const mjModel *m, mjData *d, int instance, int capability_bit)
 {
     const muscle_instance *mi = (const muscle_instance *)d->plugin_data[instance];
+    const pamsim_muscle_law *law = &mi->law;
     const mjtNum *state = d->plugin_state + m->plugin_stateadr[instance];
     mjtNum z[PAMSIM_MAX_ELEMENTS];
-    double y;
-    int i;
+    double y, wz, p, t;
+    int i, id;
     (void)capability_bit;
     for (i = 0; i < mi->nact; i++) {
-        d->actuator_force[mi->act[i]] = -muscle_tension(m, d, mi, i, state, z, &y);
+        id = mi->act[i];
+        wz = slip_now(m, d, mi, i, state, z, &y);
+        p = d->act[m->actuator_actadr[id]];
+        t = pamsim_tondu_tension(law, y, p) + law->slip_per_pa * p * wz
+            + law->b_per_pa * p * d->actuator_velocity[id];
+        d->actuator_force[id] = t > 0.0 ? -t : 0.0;  /* a slack muscle exerts nothing */
     }
 }
 
+/* the step's slip elements committed, at the lengths compute saw (actuator_length is not
+ * recomputed by the integrator) */
 static void muscle_advance(const mjModel *m, mjData *d, int instance)
 {
     const muscle_instance *mi = (const muscle_instance *)d->plugin_data[instance];
@@ -405,8 +410,7 @@ static void muscle_advance(const mjModel *m, mjData *d, int instance)
     for (i = 0; i < mi->nact; i++) {
         mjtNum *s = state + i * muscle_state_size(&mi->law);
         double y;
-        /* the step's own lengths (actuator_length is not recomputed by the integrator) */
-        muscle_tension(m, d, mi, i, state, s, &y);
+        slip_now(m, d, mi, i, state, s, &y);
         s[mi->law.n_slip] = y;
         s[mi->law.n_slip + 1] = 1.0;
     }
@@ -551,7 +555,7 @@ int pamsim_register_plugins(void)
         p.attributes = MUSCLE_ATTRS;
         p.nstate = muscle_nstate;
         p.init = muscle_init;
-        p.destroy = muscle_destroy;
+        p.destroy = free_block;
         p.copy = muscle_copy;
         p.reset = muscle_reset;
         p.compute = muscle_compute;
@@ -567,7 +571,7 @@ int pamsim_register_plugins(void)
         p.attributes = JOINT_ATTRS;
         p.nstate = joint_nstate;
         p.init = joint_init;
-        p.destroy = muscle_destroy;
+        p.destroy = free_block;
         p.copy = joint_copy;
         p.reset = joint_reset;
         p.compute = joint_compute;
