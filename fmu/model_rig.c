@@ -104,7 +104,6 @@ static void quiet_end(void)
 static void free_run(rig_run *run, pamfmu_free_fn release)
 {
     quiet_end();
-    pamrig_free(&run->rig);
     if (run->d != NULL) mj_deleteData(run->d);
     if (run->m != NULL) mj_deleteModel(run->m);
     release(run);
@@ -274,8 +273,7 @@ pamfmu_status pamfmu_model_start(pamfmu *inst)
     }
     run = load_run(inst, load_kg);
     if (run == NULL) return PAMFMU_ERROR;
-    rc = pamrig_init(&run->rig, &cfg, run->m, run->d, inst->alloc, inst->release, msg,
-                     sizeof(msg));
+    rc = pamrig_init(&run->rig, &cfg, run->m, run->d, msg, sizeof(msg));
     if (rc == PAMRIG_OK) {
         rc = pamrig_reset(&run->rig, inst->real[VR_theta0], &y, msg, sizeof(msg));
     }

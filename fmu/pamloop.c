@@ -115,7 +115,7 @@ static int start(loop_law *l, pamrig *r, mjModel *m, mjData *d, const pamrig_con
     double y_reset;
     int rc = law_start(l, ctl_real, ctl_ints, law, preview, msg, len);
     if (rc != PAMRIG_OK) return rc;
-    rc = pamrig_init(r, rig, m, d, calloc_fn, free_fn, msg, len);
+    rc = pamrig_init(r, rig, m, d, msg, len);
     if (rc != PAMRIG_OK) return rc;
     return pamrig_reset(r, theta0_deg, &y_reset, msg, len);
 }
@@ -151,7 +151,6 @@ int pamloop_run(mjModel *m, mjData *d, const pamrig_config *rig, const double *c
         if (rc == PAMRIG_OK) *done = k + 1;
     }
     law_free(&c);
-    pamrig_free(&r);
     return rc;
 }
 
@@ -165,7 +164,7 @@ int pamloop_open(mjModel *m, mjData *d, const pamrig_config *rig, const double *
     int rc;
     memset(&r, 0, sizeof(r));
     *done = 0;
-    rc = pamrig_init(&r, rig, m, d, calloc_fn, free_fn, msg, len);
+    rc = pamrig_init(&r, rig, m, d, msg, len);
     if (rc == PAMRIG_OK) rc = pamrig_reset(&r, theta0_deg, &y_reset, msg, len);
     if (rc == PAMRIG_OK && noise != NULL) pamrig_use_noise(&r, noise, (size_t)n_noise);
     for (k = 0; rc == PAMRIG_OK && k < n_steps; k++) {
@@ -173,6 +172,5 @@ int pamloop_open(mjModel *m, mjData *d, const pamrig_config *rig, const double *
         rc = pamrig_step_dp(&r, du[k], 0.0, &y[k], msg, len);
         if (rc == PAMRIG_OK) *done = k + 1;
     }
-    pamrig_free(&r);
     return rc;
 }

@@ -79,12 +79,6 @@ static double gauss(pamrig *r)
 
 /* ------------------------------------------------------------------- set-up -- */
 
-void pamrig_free(pamrig *r)
-{
-    if (r == NULL || r->release == NULL) return;
-    r->failed = 2;  /* released */
-}
-
 static int check_config(const pamrig_config *cfg, const mjModel *m, char *msg, size_t len)
 {
     const pamrig_plant_params *p = &cfg->plant;
@@ -114,14 +108,14 @@ static int check_config(const pamrig_config *cfg, const mjModel *m, char *msg, s
     return PAMRIG_OK;
 }
 
-int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
-                pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t len)
+int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d, char *msg,
+                size_t len)
 {
     const pamrig_plant_params *p;
     int rc;
     memset(r, 0, sizeof(*r));
-    if (cfg == NULL || m == NULL || d == NULL || alloc == NULL || release == NULL) {
-        SAY(msg, len, "pamrig_init needs a configuration, a model, its data and an allocator");
+    if (cfg == NULL || m == NULL || d == NULL) {
+        SAY(msg, len, "pamrig_init needs a configuration, a model and its data");
         return PAMRIG_EPARAM;
     }
     rc = check_config(cfg, m, msg, len);
@@ -129,8 +123,6 @@ int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
     r->cfg = *cfg;
     r->m = m;
     r->d = d;
-    r->alloc = alloc;
-    r->release = release;
     p = &r->cfg.plant;
     r->nsub = (int)floor(cfg->ts / m->opt.timestep + 0.5);
     r->v_per_deg = p->pot_excitation_v / p->pot_travel_deg;
@@ -177,7 +169,7 @@ int pamrig_reset(pamrig *r, double theta0_deg, double *y, char *msg, size_t len)
     mjData *d = r->d;
     double lo, hi, p0;
     long i;
-    if (r->failed == 2) return PAMRIG_ESTATE;
+    if (m == NULL || d == NULL) return PAMRIG_ESTATE;  /* never initialised */
     lo = m->jnt_range[0] / PAMRIG_DEG;
     hi = m->jnt_range[1] / PAMRIG_DEG;
     if (!(lo <= theta0_deg && theta0_deg <= hi)) {

@@ -52,22 +52,17 @@ typedef struct {
     unsigned long long seed;    /* seed of the noise generator */
 } pamrig_config;
 
-typedef void *(*pamrig_calloc_fn)(size_t nobj, size_t size);
-typedef void (*pamrig_free_fn)(void *obj);
-
 typedef struct {
     pamrig_config cfg;
     mjModel *m;                 /* borrowed */
     mjData *d;                  /* borrowed; stepped by mj_step */
-    pamrig_calloc_fn alloc;
-    pamrig_free_fn release;
     int nsub;                   /* physics steps per period */
     double v_per_deg, lsb, v_mid;
     long long code_max;
     /* state (Plant.reset) */
     unsigned long long k;
     double cmd[2];
-    int failed;                 /* 1: not reset or failed; 2: released */
+    int failed;                 /* 1: not reset, or failed */
     uint64_t rng[4];
     int has_spare;
     double spare;
@@ -76,11 +71,10 @@ typedef struct {
 } pamrig;
 
 /* Derive the constants of cfg for the compiled model m with its data d (both stay the
- * caller's; the model names pamsim's plugins, registered before it was loaded); alloc
- * and release are kept for the host's own use (calloc semantics). On failure a
- * message naming the value goes to msg and nothing stays allocated. */
-int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d,
-                pamrig_calloc_fn alloc, pamrig_free_fn release, char *msg, size_t msg_len);
+ * caller's; the model names pamsim's plugins, registered before it was loaded). The rig
+ * holds nothing to release. On failure a message naming the value goes to msg. */
+int pamrig_init(pamrig *r, const pamrig_config *cfg, mjModel *m, mjData *d, char *msg,
+                size_t msg_len);
 
 /* Plant.reset: at rest at theta0 [deg] with both muscles at P0 for all past time, the
  * hysteresis relaxed and the noise re-seeded; *y is the measured angle [deg]. */
@@ -108,9 +102,6 @@ void pamrig_state(const pamrig *r, double state[PAMRIG_N_STATE]);
  * from the force law of the muscle plugin with the configuration's parameters. */
 void pamrig_idle_state(const pamrig_config *cfg, double theta0_deg,
                        double state[PAMRIG_N_STATE]);
-
-/* Release the rig (safe on a zeroed or already released one). */
-void pamrig_free(pamrig *r);
 
 #ifdef __cplusplus
 }
