@@ -13,8 +13,8 @@ from pathlib import Path
 
 from .errors import ConfigError
 
-__all__ = ["mjcf_dir", "fmu_source_dir", "data_file", "cache_dir", "RIG_XML_NAME",
-           "SCENE_XML_NAME"]
+__all__ = ["mjcf_dir", "fmu_source_dir", "data_file", "cache_dir", "unsafe_to_load",
+           "RIG_XML_NAME", "SCENE_XML_NAME"]
 
 #: File names of the rig model and of the scene that includes it.
 RIG_XML_NAME = "rig.xml"
@@ -57,3 +57,18 @@ def cache_dir() -> Path:
     if env:
         return Path(env)
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pamsim"
+
+
+def unsafe_to_load(path: Path) -> str | None:
+    """Why the native library at ``path`` is not safe to load (None: it is): it or its
+    folder belongs to another user or may be written by others."""
+    for p in (path, path.parent):
+        try:
+            st = p.stat()
+        except OSError as exc:
+            return f"{p} cannot be checked ({exc.strerror or exc})"
+        if st.st_uid != os.getuid():
+            return f"{p} belongs to user {st.st_uid}, not to this user ({os.getuid()})"
+        if st.st_mode & 0o022:
+            return f"{p} may be written by others (mode {st.st_mode & 0o777:o})"
+    return None

@@ -44,9 +44,9 @@ import numpy as np
 from ..errors import ConfigError, PhysicsError, notice
 from ..loop import CORE_COLUMNS, RunRecord, attach_partial
 from ..plant.mujoco_plant import STATE_KEYS, Plant
-from ..plant.plugin import PLUGIN_SOURCES, plugin_source_dir, unsafe_to_load
+from ..plant.plugin import PLUGIN_SOURCES, plugin_source_dir
 from ..pressure import P_MAX_MPA
-from ..resources import fmu_source_dir
+from ..resources import fmu_source_dir, unsafe_to_load
 from .build import CFLAGS, FMUBuildError, compile_jobs, find_compiler
 from .cache import cache_dir
 from .controller import controller_values
@@ -212,9 +212,6 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-_not_private = unsafe_to_load  # the plugin library's rule: this user's, written by no other
-
-
 def _stopped(msg, rc: int) -> str:
     """What the native loop said when it stopped, with the Python loop's hint when the
     simulation became unstable."""
@@ -254,7 +251,7 @@ def native_library():
             notice(f"the cached native loop {path} did not match its recorded digest "
                           f"(cut short or damaged); it was built again", NativeFallback,
                           stacklevel=2)
-    unsafe = _not_private(path)
+    unsafe = unsafe_to_load(path)
     if unsafe:
         say_fallback(f"the cached native loop {path} is not loaded: {unsafe}; remove "
                      f"{path.parent} and it is built again")

@@ -30,6 +30,7 @@ from ..errors import ConfigError
 from ..fmu_sources import rig_variables
 from ..plant.mjcf_model import build_model
 from ..plant.mujoco_plant import PHYSICS_SUBSTEPS, STATE_KEYS
+from ..plant.params import MAX_ELEMENTS as PARAMS_MAX_ELEMENTS
 from ..plant.params import PlantParams
 from ..plant.plugin import plugin_source_digest
 from .description import FMI_LAYER, c_number, config_preamble, description_xml, source_hash
@@ -46,8 +47,9 @@ __all__ = ["rig_build_description", "compiled_fields", "field_bounds", "params_h
 MODEL_FILE = "PAMRig.mjb"
 #: Load compiled into the model [kg]; the FMU scales the body to its load_kg.
 REF_LOAD_KG = 1.0
-#: Elements a tuple field may have (the C arrays' size).
-MAX_ELEMENTS = 8
+#: Elements a tuple field may have (the C arrays' size: the plugin's, which PlantParams
+#: holds the plant to).
+MAX_ELEMENTS = PARAMS_MAX_ELEMENTS
 #: The rig's host side, shared by the FMU and the native loop.
 CORE_SOURCES = ("pamrig.c",)
 #: The MuJoCo plugins' source and header (mjcf/plugin): compiled into the rig FMU, which

@@ -28,6 +28,7 @@ from ..errors import ConfigError, PhysicsError, notice
 from ..fmi.build import FMUBuildError, compile_jobs, find_compiler
 from ..fmi.cache import cache_dir
 from ..fmi.rig_build import mujoco_files
+from ..resources import unsafe_to_load
 
 __all__ = ["stepper", "step_rigs", "library_path", "StepperBuilt", "StepperFallback",
            "SOURCE", "LIBRARY"]
@@ -77,6 +78,7 @@ def _build(target: Path) -> None:
                            ("-fPIC", "-pthread", f"-I{mj.include}"), libs)])
             tmp_target = target.with_suffix(".tmp")
             shutil.copy2(out, tmp_target)
+            os.chmod(tmp_target, 0o755)  # whatever the umask: loaded only if no other may write
             os.replace(tmp_target, target)  # renamed: a half-written library is never seen
 
 
@@ -92,6 +94,9 @@ def stepper():
             notice(f"built the vectorised rig stepper into {path} in "
                    f"{time.perf_counter() - t0:.1f} s (once for this source)",
                    StepperBuilt, stacklevel=2)
+        unsafe = unsafe_to_load(path)
+        if unsafe is not None:
+            raise ConfigError(f"the cached stepper is not loaded: {unsafe}")
         lib = ctypes.CDLL(str(path))
     except (FMUBuildError, ConfigError, OSError) as exc:
         notice(f"the vectorised rig stepper cannot be built here "

@@ -28,12 +28,12 @@ import tempfile
 from pathlib import Path
 
 from ..errors import ConfigError, notice
-from ..resources import cache_dir, mjcf_dir
+from ..resources import cache_dir, mjcf_dir, unsafe_to_load
 
 __all__ = ["plugin_library", "load_plugin", "plugin_version", "PluginBuilt", "PluginError",
            "library_name", "find_compiler", "PLUGIN_SOURCES", "MUSCLE_PLUGIN", "JOINT_PLUGIN",
            "build_plugin", "plugin_abi", "plugin_source_digest", "plugin_source_dir",
-           "unsafe_to_load", "plugin_status", "version_string", "wheel_rpath"]
+           "plugin_status", "version_string", "wheel_rpath"]
 
 #: The plugins' names in MJCF (``<plugin plugin="...">``).
 MUSCLE_PLUGIN = "pamsim.muscle"
@@ -201,21 +201,6 @@ def build_plugin(target: Path, log: list | None = None, *, sources: Path | None 
         os.chmod(out, 0o755)
         os.replace(out, target)
     return target
-
-
-def unsafe_to_load(path: Path) -> str | None:
-    """Why the native library at ``path`` is not safe to load (None: it is): it or its
-    folder belongs to another user or may be written by others."""
-    for p in (path, path.parent):
-        try:
-            st = p.stat()
-        except OSError as exc:
-            return f"{p} cannot be checked ({exc.strerror or exc})"
-        if st.st_uid != os.getuid():
-            return f"{p} belongs to user {st.st_uid}, not to this user ({os.getuid()})"
-        if st.st_mode & 0o022:
-            return f"{p} may be written by others (mode {st.st_mode & 0o777:o})"
-    return None
 
 
 def _cached(target: Path) -> Path:
