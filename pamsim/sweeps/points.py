@@ -28,8 +28,7 @@ from ..laws import gains as named_gains
 from ..outputs import replacing
 from ..paper_data import TABLE2
 from ..plant.params import PlantParams
-from ..plant.plugin import unsafe_to_load
-from ..resources import cache_dir
+from ..resources import cache_dir, unsafe_to_load
 from ..studies.track import design_model
 from .spec import GAIN_KEYS, MODEL_DRAW_MODES, MODEL_KEYS, Study
 
